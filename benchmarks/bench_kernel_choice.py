@@ -34,7 +34,6 @@ import json
 import os
 import platform
 import re
-import resource
 import shlex
 import statistics
 import subprocess
@@ -45,8 +44,9 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
-
 import numpy as np  # noqa: E402
+
+from master.output.results import peak_rss_mib as max_rss_mib  # noqa: E402
 
 
 # ------------------------------------------------ numba versions (plain Python here;
@@ -94,13 +94,6 @@ def nb_newmark_free(n, c_mass, c_damp, off_v, off_a, vel_v, vel_a, u, v, a,
 
 
 # ------------------------------------------------------------------ helpers
-def max_rss_mib() -> float:
-    """Own peak RSS (VmHWM; see benchmarks/bench_cosim.py on ru_maxrss across fork + exec)."""
-    try:
-        return [int(line.split()[1]) / 2**10 for line in open("/proc/self/status")
-                if line.startswith("VmHWM:")][0]
-    except (OSError, IndexError):
-        return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**10
 
 
 def timeit(function, calls: int, rounds: int) -> tuple[float, float]:

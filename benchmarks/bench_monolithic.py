@@ -13,7 +13,7 @@ Three runs of the same case:
 2. under ``tracemalloc``: peak of the Python/numpy heap (allocations are slower here);
 3. under ``cProfile``: the top functions by own time (the profiler adds overhead).
 
-``resource.getrusage`` max RSS is the peak resident size of the whole process.  Nothing
+The peak RSS (VmHWM, :func:`master.output.results.peak_rss_mib`) is that of the whole process.  Nothing
 is asserted about time; the figures depend on the machine and its BLAS threads.
 """
 from __future__ import annotations
@@ -24,7 +24,6 @@ import io
 import os
 import platform
 import pstats
-import resource
 import sys
 import time
 import tracemalloc
@@ -35,13 +34,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))   # run from a chec
 import numpy as np  # noqa: E402
 import scipy  # noqa: E402
 
+from master.output.results import peak_rss_mib as max_rss_mib  # noqa: E402
 from master.studies.layer_study import StudySettings, build_case  # noqa: E402
-
-
-def max_rss_mib() -> float:
-    """Peak resident set size of this process [MiB] (ru_maxrss is KiB on Linux, B on macOS)."""
-    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    return rss / 2**20 if sys.platform == "darwin" else rss / 2**10
 
 
 def main(argv=None) -> None:

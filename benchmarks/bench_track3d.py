@@ -20,6 +20,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from master.output.results import peak_rss_mib as max_rss_mib  # noqa: E402
+
 RESULT = "RESULT "
 IRREGULARITY = {"kind": "random", "spectrum": "german-low", "wavelength_min": 2.0,
                 "wavelength_max": 50.0, "seed": 7, "taper_length": 5.0,
@@ -58,12 +60,6 @@ CASES = {
 SUBSTRUCTURES = ("bridge", "bridge3d", "tunnel")
 
 
-def max_rss_mib() -> float:
-    with open("/proc/self/status") as status:
-        for line in status:
-            if line.startswith("VmHWM:"):
-                return int(line.split()[1]) / 2**10
-    return float("nan")
 
 
 def scenario_data(name: str) -> dict:

@@ -178,6 +178,11 @@ class Component:
     def write_monitoring(self) -> None:
         """Write the monitoring outputs (only components that declare some)."""
 
+    def degrees_of_freedom(self) -> int | None:
+        """Number of DOFs this component integrates (None: not a DOF model, or not built
+        yet); reported in a run's summary."""
+        return None
+
     def snapshot(self) -> Any:
         raise NotImplementedError
 

@@ -133,6 +133,21 @@ def cmd_sweep(args) -> int:
     return 1 if result.failed else 0
 
 
+def cmd_line_study(args) -> int:
+    from master.studies.line3d import SPECTRA, VARIANTS, run_study, write_report
+    if args.report_only:
+        report = write_report(Path(args.out))
+    else:
+        spectra = args.spectra or list(SPECTRA)
+        variants = args.variants or list(VARIANTS)
+        report = run_study(args.line, args.out, args.speeds, spectra, variants, args.cars,
+                           args.workers, args.scheduler, progress=not args.quiet, timeout=args.timeout)
+        print(report["sweep"])
+    print(Path(report["paths"]["table"]).read_text())
+    print("report: " + ", ".join(report["paths"].values()))
+    return 0
+
+
 def cmd_export_ssp(args) -> int:
     from master.fmu.ssp import export_ssp
     scenario = _scenario(args.scenario)
@@ -212,6 +227,21 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--skip-failed", action="store_true", help="do not re-run cases that failed before")
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=cmd_sweep)
+    p = sub.add_parser("line-study", help="the 3-D line (embankment, bridge, tunnel) under a train: "
+                                          "speeds x spectra, with and without the substructures, and its report")
+    p.add_argument("--line", help="line scenario TOML (default: scenarios/line3d.toml, 8 cars)")
+    p.add_argument("--out", default="results/line_study", help="output folder (cases and report)")
+    p.add_argument("--speeds", type=float, nargs="+", default=[300.0], help="speeds [km/h]")
+    p.add_argument("--spectra", nargs="+", help="irregularity spectra (default: german-low fra-6 china-hsr)")
+    p.add_argument("--variants", nargs="+", choices=["line", "plain"],
+                   help="'line' (with the substructures) and/or 'plain' (without; default both)")
+    p.add_argument("--cars", type=int, help="cars in the train (default: the line's)")
+    p.add_argument("--workers", type=int, default=1, help="local case processes at a time")
+    p.add_argument("--scheduler", help="Dask scheduler address (default: local processes)")
+    p.add_argument("--timeout", type=float, help="seconds before a case is stopped")
+    p.add_argument("--report-only", action="store_true", help="write the report of the cases in --out")
+    p.add_argument("--quiet", action="store_true")
+    p.set_defaults(func=cmd_line_study)
     p = sub.add_parser("export-ssp", help="write the coupled system of a scenario as an SSP 1.0 "
                                           "package (FMUs, connections, parameter values)")
     p.add_argument("scenario", nargs="?", help="scenario TOML (default: the embedded default)")

@@ -196,15 +196,30 @@ def run_scenario(scenario: Scenario, output_dir, fmu_dir=None, backend: str | No
             note = contact_tension_warning(float(np.min(forces)), scenario.contact["kind"])
             if note:
                 warnings.append(note)
+        from master.output.results import peak_rss_mib
         summary = {"scenario": scenario.name, "backend": backend, "steps": scenario.steps,
                    "vehicle_track_coupling": graph.vehicle_track,
                    "wall_time_s": wall, "real_time_factor": scenario.end_time / wall,
                    "iterations_mean": float(execution.iterations_mean),
-                   "iterations_max": int(execution.iterations_max), "output_dir": str(output_dir),
+                   "iterations_max": int(execution.iterations_max),
+                   "iterated_connections": [str(c) for c in graph.connections if c.kind == "iterated"],
+                   "dofs": participant_dofs(participants), "peak_rss_mib": peak_rss_mib(),
+                   "output_dir": str(output_dir),
                    "warnings": warnings,
                    "indices": {name: f"{v['value']:.6g} {v['unit']}" for name, v in indices.items()}}
         (output_dir / "summary.json").write_text(json.dumps(summary, indent=2))
         return summary
+
+
+def participant_dofs(participants: dict) -> dict[str, int]:
+    """DOFs of each in-process participant's model (an FMU does not say)."""
+    out = {}
+    for name, participant in participants.items():
+        component = getattr(participant, "component", None)
+        dofs = None if component is None else component.degrees_of_freedom()
+        if dofs is not None:
+            out[name] = dofs
+    return out
 
 
 def resolved_scenario(scenario: Scenario) -> dict:

@@ -184,3 +184,28 @@ def test_wheel_loads_are_continuous_across_the_s1002_contact_jump():
     result = contact.evaluate(q, np.zeros_like(q), 50.0)
     np.testing.assert_allclose(result.rail_force[:, 0, :, 2], load, rtol=5e-3)
     assert contact.table.jump_positions.size > 0
+
+
+def test_the_train_newton_is_solved_car_by_car_exactly():
+    """The coupled Newton's bordered system [[A, B], [C, D]] with A block diagonal per car
+    (no coupler joins the cars) is solved by the points' Schur complement: the same
+    solution as the dense solve, to round-off."""
+    from fmus.vehicle.dynamics3d import solve_bordered, uncoupled_blocks
+    p = RigidVehicleParameters.chinese_high_speed_car()
+    system = WheelsetSystem.from_train(RigidBodyTrain([p] * 3, 80.0, 0.0))
+    blocks = uncoupled_blocks(system)
+    assert [b.size for b in blocks] == [38, 38, 38]
+    assert np.array_equal(np.sort(np.concatenate(blocks)), np.arange(system.size))
+    n, points = system.size, 48
+    rng = np.random.default_rng(3)
+    a = -(4e6 * system.mass + 2e3 * system.damping + system.stiffness)      # c1 M + c2 C + K
+    b = rng.normal(size=(n, points)) * 1e3
+    c = rng.normal(size=(points, n)) * 1e5
+    d = np.eye(points) + 0.1 * rng.normal(size=(points, points))
+    rhs = rng.normal(size=n + points)
+    dense = np.linalg.solve(np.block([[a, b], [c, d]]), rhs)
+    by_car = solve_bordered(a, b, c, d, rhs, blocks)
+    assert np.max(np.abs(by_car - dense)) <= 1e-10 * np.max(np.abs(dense))
+    # a term that joins two cars joins their blocks
+    system.stiffness[blocks[0][0], blocks[1][0]] = system.stiffness[blocks[1][0], blocks[0][0]] = 1.0
+    assert sorted(b.size for b in uncoupled_blocks(system)) == [38, 76]

@@ -123,6 +123,10 @@ class SubstructureComponent(Component):
     def step(self, time: float, step: float) -> None:
         self.subsystem.step(self["track_displacement"], self["track_velocity"])
 
+    def degrees_of_freedom(self) -> int | None:
+        """DOFs of the model stepped (the reduced one once initialized)."""
+        return None if self.subsystem is None else int(self.model.size)
+
     def write_outputs(self) -> None:
         s = self.subsystem
         self["interface_displacement"][...] = s.interface_displacements()

@@ -308,6 +308,10 @@ class TrackComponent(Component):
         else:
             s.step(self["wheel_position"], self["wheel_displacement"], self["wheel_velocity"])
 
+    def degrees_of_freedom(self) -> int:
+        """DOFs of the track model (of the window, with a moving window)."""
+        return int(self.track.size)
+
     def write_outputs(self) -> None:
         s = self.subsystem
         self["rail_displacement"][...] = s.rail_displacements()

@@ -94,6 +94,10 @@ class VehicleComponent(Component):
     def step(self, time: float, step: float) -> None:
         self.subsystem.step(self["contact_force"])
 
+    def degrees_of_freedom(self) -> int | None:
+        size = getattr(self.train, "size", None)
+        return None if size is None else int(size)
+
     def write_outputs(self) -> None:
         s = self.subsystem
         t = s.time

@@ -189,6 +189,9 @@ class Vehicle3DComponent(Component):
             track.rate_compliance = self["rail_rate_compliance"].reshape(k, k).copy()
         sim.step()
 
+    def degrees_of_freedom(self) -> int:
+        return int(self.simulation.system.size)
+
     def write_outputs(self) -> None:
         sim = self.simulation
         s = sim.system

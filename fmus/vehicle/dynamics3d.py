@@ -266,6 +266,7 @@ class NonlinearVehicleSimulation:
         self.track_forces = np.zeros(0)
         self._block_rows = system.wheelset_dofs[:, :, None] + 0 * system.wheelset_dofs[:, None, :]
         self._block_cols = system.wheelset_dofs[:, None, :] + 0 * system.wheelset_dofs[:, :, None]
+        self.vehicle_blocks = uncoupled_blocks(system)
 
     # --- loads ----------------------------------------------------------------------
 
@@ -576,13 +577,13 @@ class NonlinearVehicleSimulation:
             errors.append(error)
             if error <= self.tolerance * self.force_scale:
                 break
-            jac = np.empty((n + p, n + p))
-            jac[:n, :n] = k_q + c2 * c_q - dynamic
-            jac[:n, n:] = sum(rail.generalised_rail[name] @ of_f[name] for name in RAIL_QUANTITIES)
-            jac[n:, :n] = -(P_z @ (vertical[1] + c2 * vertical[2]) + P_y @ (lateral[1] + c2 * lateral[2]))
-            jac[n:, n:] = np.eye(p) - sum((P_z @ vertical[3][name] + P_y @ lateral[3][name]) @ of_f[name]
-                                          for name in RAIL_QUANTITIES)
-            update = scipy.linalg.solve(jac, -residual, check_finite=False)
+            update = solve_bordered(
+                k_q + c2 * c_q - dynamic,
+                sum(rail.generalised_rail[name] @ of_f[name] for name in RAIL_QUANTITIES),
+                -(P_z @ (vertical[1] + c2 * vertical[2]) + P_y @ (lateral[1] + c2 * lateral[2])),
+                np.eye(p) - sum((P_z @ vertical[3][name] + P_y @ lateral[3][name]) @ of_f[name]
+                                for name in RAIL_QUANTITIES),
+                -residual, self.vehicle_blocks)
             u1 = u1 + update[:n]
             f = f + update[n:]
             if float(np.max(np.abs(update[:n]))) <= self.displacement_tolerance:
@@ -649,6 +650,38 @@ class NonlinearVehicleSimulation:
                 record()
         return {name: np.squeeze(np.array(values), axis=1) if np.array(values).shape[1] == 1
                 else np.array(values) for name, values in records.items()}
+
+
+def uncoupled_blocks(system: WheelsetSystem) -> list[np.ndarray]:
+    """The DOF sets of the train that no mass, damping or stiffness term (nor a
+    wheelset's contact) joins: one per car of a train without couplers, found as the
+    connected components of the matrices' pattern."""
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import connected_components
+    pattern = (np.abs(system.mass) + np.abs(system.damping) + np.abs(system.stiffness)) > 0
+    for dofs in system.wheelset_dofs:
+        pattern[np.ix_(dofs, dofs)] = True
+    count, label = connected_components(csr_matrix(pattern), directed=False)
+    return [np.flatnonzero(label == k) for k in range(count)]
+
+
+def solve_bordered(a, b, c, d, rhs, blocks: list[np.ndarray]) -> np.ndarray:
+    """Solve [[A, B], [C, D]]·x = rhs with A block diagonal on ``blocks`` (the vehicle
+    DOFs of each car; B, C couple them to the track points, D the points): the points'
+    Schur complement (D − C·A⁻¹·B)·x_p = r_p − C·A⁻¹·r_u, then x_u = A⁻¹(r_u − B·x_p).
+    The same solution as the dense solve, for the cost of the cars' blocks and of the
+    points, not of the whole train (8 cars: 304 + 128 unknowns)."""
+    n = a.shape[0]
+    r_u, r_p = rhs[:n], rhs[n:]
+    inverse_b = np.empty_like(b)
+    inverse_r = np.empty(n)
+    for dofs in blocks:
+        block = scipy.linalg.solve(a[np.ix_(dofs, dofs)], np.column_stack([b[dofs], r_u[dofs]]),
+                                   check_finite=False)
+        inverse_b[dofs] = block[:, :-1]
+        inverse_r[dofs] = block[:, -1]
+    x_p = scipy.linalg.solve(d - c @ inverse_b, r_p - c @ inverse_r, check_finite=False)
+    return np.concatenate([inverse_r - inverse_b @ x_p, x_p])
 
 
 @dataclass

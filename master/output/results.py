@@ -13,6 +13,24 @@ from pathlib import Path
 import numpy as np
 
 
+def peak_rss_mib() -> float:
+    """Peak resident set size of this process [MiB]: ``VmHWM`` of /proc/self/status where
+    there is one, else ``getrusage(RUSAGE_SELF).ru_maxrss``.  On Linux ru_maxrss of a
+    process started by fork + exec is at least its parent's peak at the fork (the kernel
+    keeps the larger of the two across exec; measured: a child of a 226 MiB parent
+    reports 226 MiB while its own peak is 11 MiB), so a worker's own peak is VmHWM."""
+    import resource
+    try:
+        with open("/proc/self/status") as status:
+            for line in status:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) / 2**10
+    except OSError:
+        pass
+    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    return rss / 2**20 if sys.platform == "darwin" else rss / 2**10
+
+
 def software_versions() -> dict:
     import fmpy
     import scipy

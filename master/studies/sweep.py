@@ -66,6 +66,7 @@ import traceback
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import tomllib
 
@@ -109,6 +110,7 @@ class Sweep:
     scheduler: str | None = None
     timeout: float | None = None
     source: Path | None = None
+    labels: tuple = ()       # override keys that only label a case (not applied to its scenario)
 
     @property
     def keys(self) -> list[str]:
@@ -118,7 +120,7 @@ class Sweep:
         base = apply_overrides(self.base, self.fixed)
         cases = []
         for index, overrides in enumerate(expand(self.parameters, self.mode)):
-            scenario = apply_overrides(base, overrides)
+            scenario = apply_overrides(base, {k: v for k, v in overrides.items() if k not in self.labels})
             backend = self.backend or scenario.get("scenario", {}).get("backend", "fmu")
             cases.append(Case(index, overrides, scenario, case_hash(scenario, backend)))
         return cases
@@ -160,7 +162,9 @@ def expand(parameters: dict, mode: str) -> list[dict]:
 
 def apply_overrides(data: dict, overrides: dict) -> dict:
     """A deep copy of the scenario dict ``data`` with each dotted path set to its value
-    (missing tables are created)."""
+    (missing tables are created); the value None removes the key (TOML has no null, so
+    only a sweep built in Python does this, e.g. the line study's line without its
+    substructures)."""
     data = copy.deepcopy(data)
     for path, value in overrides.items():
         parts = path.split(".")
@@ -173,7 +177,10 @@ def apply_overrides(data: dict, overrides: dict) -> dict:
                 raise ValueError(f"sweep parameter {path!r}: {'.'.join(parts[:depth + 1])!r} "
                                  f"is a value ({child!r}), not a table")
             node = child
-        node[parts[-1]] = copy.deepcopy(value)
+        if value is None:
+            node.pop(parts[-1], None)
+        else:
+            node[parts[-1]] = copy.deepcopy(value)
     return data
 
 
@@ -505,6 +512,67 @@ def _collect(jobs, records, bar, scheduler, workers, timeout) -> None:
                 bar.update(1)
 
 
+class StepProgress:
+    """A bar of the steps written by the cases of a sweep as they run: a thread reads
+    every few seconds how many rows each case's ``results.f64`` holds (rows reach the
+    file in blocks, :class:`master.output.results.ResultWriter`), so a long case shows
+    its progress, not only its end."""
+
+    def __init__(self, jobs, interval: float = 2.0):
+        import threading
+
+        from master.scenario.scenario import scenario_from_dict
+        self.folders, self.steps = [], []
+        for case, case_dir in jobs:
+            try:
+                steps = scenario_from_dict(case.scenario, base_dir=self._base_dir(case_dir)).steps
+            except Exception:      # the case will say what is wrong with it
+                steps = 0
+            self.folders.append(Path(case_dir))
+            self.steps.append(int(steps))
+        self._columns: dict = {}
+        self.interval = float(interval)
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._watch, name="sweep-steps", daemon=True)
+        self.bar: Any = None
+
+    @staticmethod
+    def _base_dir(case_dir) -> Path:
+        spec = json.loads((Path(case_dir) / INPUT_FILE).read_text())
+        return Path(spec["base_dir"])
+
+    def rows(self, folder: Path) -> int:
+        if folder not in self._columns:
+            try:
+                self._columns[folder] = len(json.loads((folder / "results.json").read_text())["columns"])
+            except (OSError, ValueError, KeyError):
+                return 0
+        try:
+            return (folder / "results.f64").stat().st_size // (8 * self._columns[folder])
+        except OSError:
+            return 0
+
+    def done(self) -> int:
+        return sum(min(max(self.rows(f) - 1, 0), n) for f, n in zip(self.folders, self.steps))
+
+    def _watch(self) -> None:
+        while not self._stop.wait(self.interval):
+            self.bar.n = self.done()
+            self.bar.refresh()
+
+    def __enter__(self):
+        from tqdm import tqdm
+        self.bar = tqdm(total=sum(self.steps), desc="steps of the cases run", unit="step", position=1)
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self._stop.set()
+        self._thread.join()
+        self.bar.n = self.done()
+        self.bar.close()
+
+
 def run_sweep(sweep: Sweep, scheduler=None, workers: int | None = None, progress: bool = True,
               rerun_failed: bool = True) -> SweepResult:
     """Run the cases of ``sweep`` not completed before; write the summary table and plot.
@@ -537,7 +605,8 @@ def run_sweep(sweep: Sweep, scheduler=None, workers: int | None = None, progress
         bar = tqdm(total=len(cases), initial=skipped, desc=f"sweep ({where})", unit="case")
     try:
         if jobs:
-            _collect(jobs, records, bar, scheduler, workers, sweep.timeout)
+            with StepProgress(jobs) if progress else contextlib.nullcontext():
+                _collect(jobs, records, bar, scheduler, workers, sweep.timeout)
     finally:
         if bar is not None:
             bar.close()
