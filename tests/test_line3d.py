@@ -52,3 +52,31 @@ def test_the_reduced_line_runs_and_keeps_the_trains_weight_on_the_rails(line_run
     invert = np.abs(results["tunnel.tunnel_invert_displacement"]).max()
     deck = np.abs(results["bridge3d.bridge_span1_midspan_displacement"]).max()
     assert invert > 1e-5 and deck > 1e-5
+
+
+@pytest.mark.fmu
+def test_the_reduced_line_through_fmus_is_the_in_process_run(tmp_path):
+    """The same line with the four FMUs (3-D train, slab track with two interface groups,
+    tunnel, shell bridge) loaded by fmpy and coupled by the master: the responses equal
+    the in-process run (the same component code) to round-off, 10 steps.  Measured:
+    physical outputs within 2.3e-6 of each output's own peak (the smallest, a 1e-12 m
+    lateral displacement of the unloaded span), wheel forces within 9.5e-13."""
+    import tomllib
+
+    from master.scenario.scenario import scenario_from_dict
+    data = tomllib.loads(LINE.read_text())
+    data["scenario"]["end_time"] = 0.005
+    s = scenario_from_dict(data)
+    run_scenario(s, tmp_path / "fmu", backend="fmu", progress=False)
+    run_scenario(s, tmp_path / "in_process", backend="in-process", progress=False)
+    fmu, in_process = read_results(tmp_path / "fmu"), read_results(tmp_path / "in_process")
+    assert len(fmu["time"]) == len(in_process["time"]) == s.steps + 1
+    for name, values in in_process.items():
+        if name == "_metadata" or name.startswith("measure.") or name == "iterations":
+            continue
+        scale = float(np.max(np.abs(values)))
+        error = float(np.max(np.abs(fmu[name] - values)))
+        assert error <= 1e-5 * scale + 1e-300, name
+        if name.startswith("vehicle.wheel_vertical_force"):
+            assert error <= 1e-9 * scale, name
+    assert np.array_equal(fmu["iterations"], in_process["iterations"])

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from master.cli import main as cli
+from master.output.indices import lowpass
 from master.output.results import read_results
 from master.scenario.scenario import scenario_from_dict
 from master.studies import line3d
@@ -121,9 +122,14 @@ def test_the_report_is_the_runs_numbers(tiny_study):
         spec = json.loads((tiny_study / r["folder"] / "case_input.json").read_text())
         assert along["positions"] == spec["scenario"]["track"]["observation_positions"]
         assert len(along["positions"]) == 8      # ahead, 3 in the tunnel, between, 2 mid-spans, past
+        dt = float(results["time"][1] - results["time"][0])
         for k in range(8):
             column = np.asarray(results[f"track.observed_rail_acceleration[{k + 1}]"])
-            assert along["rail_acceleration"][k] == pytest.approx(np.abs(column).max(), rel=1e-12)
+            assert along["rail_acceleration_unfiltered"][k] == pytest.approx(np.abs(column).max(), rel=1e-12)
+            filtered = lowpass(column, dt, line3d.ACCELERATION_CUTOFF)
+            assert along["rail_acceleration"][k] == pytest.approx(np.abs(filtered).max(), rel=1e-12)
+            assert along["rail_acceleration"][k] <= along["rail_acceleration_unfiltered"][k]
+        assert max(along["rail_acceleration"]) > 0      # points outside the window stay 0
         assert r["steps"] == 100 and r["dofs"]["track"] > 10000 and r["dofs"]["vehicle"] == 76
         assert r["peak_rss_mib"] > 50
     line, plain = rows
@@ -151,3 +157,15 @@ def test_a_second_call_reuses_the_completed_cases(tiny_study):
                 "--quiet"]) == 0
     after = {p.name: (p / "case.json").stat().st_mtime for p in tiny_study.glob("case_*")}
     assert before == after
+
+
+def test_the_span_frequency_is_the_peak_of_the_free_vibration_spectrum():
+    """A decaying oscillation of 1.8 s (what the deck does after the train has left):
+    its damped frequency f_d = f·√(1 − ζ²) within 0.01 Hz (the raw FFT resolution is 0.56 Hz)."""
+    dt, f, zeta = 5e-4, 5.3, 0.02
+    t = np.arange(0.0, 1.8, dt)
+    x = np.exp(-zeta * 2 * np.pi * f * t) * np.sin(2 * np.pi * f * np.sqrt(1 - zeta**2) * t + 0.3)
+    assert line3d.spectral_peak(x, dt, (1.0, 30.0)) == pytest.approx(f * np.sqrt(1 - zeta**2), abs=0.01)
+    # with a second, smaller component the larger one is found
+    y = x + 0.3 * np.sin(2 * np.pi * 12.0 * t)
+    assert line3d.spectral_peak(y, dt, (1.0, 30.0)) == pytest.approx(f * np.sqrt(1 - zeta**2), abs=0.02)

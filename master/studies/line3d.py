@@ -50,6 +50,7 @@ SPECTRA = ("german-low", "fra-6", "china-hsr")
 VARIANTS = ("line", "plain")
 DEFAULT_SPEEDS = (300.0,)                         # [km/h]
 LINE_KINDS = ("bridge3d", "bridge", "tunnel")     # the substructure sections a line may have
+ACCELERATION_CUTOFF = 200.0   # [Hz] low-pass of the track and substructure accelerations
 APPROACH_POINT = 7.5     # observation point this far ahead of the first structure [m]
 DEPARTURE_POINT = 10.0   # and this far past the last one [m]
 INDICES = {                # summary index -> (label, scale, unit as shown)
@@ -145,6 +146,7 @@ def placed_structures(specs: list[dict]) -> list[dict]:
             lengths = np.array([float(s["length"]) for s in spans])
             starts = float(spec["parameters"]["start_position"]) + np.concatenate([[0.0], np.cumsum(lengths)[:-1]])
             item["midspans"] = [float(v) for v in starts + 0.5 * lengths]
+            item["span_ends"] = [float(v) for v in starts + lengths]
         out.append(item)
     return out
 
@@ -276,6 +278,12 @@ def case_row(case_dir) -> dict | None:
            "iterations_max": int(np.max(results["iterations"][1:])),
            "structures": placed_structures(resolved.get("substructures", []))}
     row["wall_per_step_s"] = row["wall_s"] / max(row["steps"], 1)
+    units = dict(zip(meta["columns"], meta["units"]))
+    row["measures"] = {name[len("measure."):]: {"unit": units.get(name, ""),
+                                                "median": float(np.median(values[1:])),
+                                                "max": float(np.max(values[1:]))}
+                       for name, values in results.items()
+                       if isinstance(name, str) and name.startswith("measure.")}
     for name in INDICES:
         if name in indices:
             row[name] = float(indices[name]["value"])
@@ -288,27 +296,93 @@ def case_row(case_dir) -> dict | None:
                             ("lateral", "vehicle.carbody_lateral_acceleration")):
         row[f"carbody_{direction}_acceleration_max"] = max(_peak(v) for _, v in _series(results, name))
     positions = np.asarray(scenario["track"]["observation_positions"], dtype=float)
+    dt = float(results["time"][1] - results["time"][0])
     along = {}
     for quantity, column in (("rail_acceleration", "track.observed_rail_acceleration"),
                              ("slab_acceleration", "track.observed_support_acceleration"),
                              ("rail_displacement", "track.observed_rail_displacement"),
                              ("slab_displacement", "track.observed_support_displacement")):
-        along[quantity] = [_peak(v) for _, v in _series(results, column)]
+        along[quantity] = [response_peak(v, dt, quantity) for _, v in _series(results, column)]
+        if quantity.endswith("acceleration"):
+            along[quantity + "_unfiltered"] = [_peak(v) for _, v in _series(results, column)]
     row["along_line"] = {"positions": [float(x) for x in positions], **along}
-    row["substructures"] = substructure_peaks(results, indices)
+    row["substructures"] = substructure_peaks(results, indices, dt)
+    row["bridge_spans"] = span_frequencies(results, row["structures"], dt)
     return row
 
 
-def substructure_peaks(results: dict, indices: dict) -> dict:
-    """Peak responses of each substructure output (prefix bridge3d., bridge., tunnel.),
-    and the bridge deck accelerations as the indices evaluate them (EN 1990 A2 band)."""
+def span_frequencies(results: dict, placed: list[dict], dt: float) -> list[dict]:
+    """Each bridge span's vertical frequency as the run shows it: the peak of the
+    mid-span acceleration's spectrum (zero-padded ×8, parabolic peak) in 1–30 Hz over the
+    free vibration after the train's last wheel has left the span — the deck with the
+    track on it, not the girder alone.  With the car length d from the wheel positions,
+    the resonance speeds v_k = f·d/k (k = 1, 2, 3: every k-th oscillation one car passes)."""
+    out: list[dict] = []
+    points = _series(results, "vehicle.wheel_position")
+    if not points:
+        return out
+    trailing = points[-1][1]
+    per_car = 16                  # 4 wheelsets × 2 wheels × (lateral, vertical) points
+    car = float(points[0][1][0] - points[per_car][1][0]) if len(points) > per_car else None
+    for item in placed:
+        for k, end in enumerate(item.get("span_ends", [])):
+            name = f"{item['name']}.bridge_span{k + 1}_midspan_acceleration"
+            if name not in results:
+                continue
+            gone = np.flatnonzero(trailing > end)
+            entry: dict = {"structure": item["name"], "span": k + 1, "free_vibration_s": 0.0}
+            if gone.size:
+                x = np.asarray(results[name], dtype=float)[gone[0]:]
+                entry["free_vibration_s"] = float(x.size * dt)
+                if x.size * dt >= 0.5:
+                    entry["frequency_hz"] = spectral_peak(x, dt, (1.0, 30.0))
+                    if car:
+                        entry["car_length_m"] = car
+                        entry["resonance_speeds_kmh"] = [3.6 * entry["frequency_hz"] * car / m for m in (1, 2, 3)]
+            out.append(entry)
+    return out
+
+
+def spectral_peak(values, dt: float, band: tuple[float, float], padding: int = 8) -> float:
+    """Frequency [Hz] of the largest spectral line in ``band``: FFT zero-padded
+    ``padding`` times, the peak refined by a parabola through its neighbours."""
+    x = np.asarray(values, dtype=float)
+    x = (x - x.mean()) * np.hanning(x.size)
+    n = padding * x.size
+    amplitude = np.abs(np.fft.rfft(x, n))
+    frequency = np.fft.rfftfreq(n, dt)
+    pick = np.flatnonzero((frequency >= band[0]) & (frequency <= band[1]))
+    i = int(pick[np.argmax(amplitude[pick])])
+    if 0 < i < amplitude.size - 1:
+        a, b, c = np.log(amplitude[i - 1:i + 2] + 1e-300)
+        shift = 0.5 * (a - c) / (a - 2 * b + c) if a - 2 * b + c != 0 else 0.0
+        return float(frequency[i] + shift * (frequency[1] - frequency[0]))
+    return float(frequency[i])
+
+
+def response_peak(values, dt: float, name: str) -> float:
+    """Peak |value|; an acceleration low-passed at :data:`ACCELERATION_CUTOFF` first.
+    Unfiltered, the track's accelerations hold content up to the Nyquist frequency that
+    the time step does not resolve: measured on the slab track (1 car, 300 km/h,
+    ``master.studies.time_step``), the raw rail peak is 141, 58 and 64 m/s² at Δt = 0.5,
+    0.25 and 0.125 ms, the 200 Hz low-passed one 15.31, 15.17 and 15.15 m/s²."""
+    if name.endswith("acceleration"):
+        from master.output.indices import lowpass
+        values = lowpass(np.asarray(values, dtype=float), dt, ACCELERATION_CUTOFF)
+    return _peak(values)
+
+
+def substructure_peaks(results: dict, indices: dict, dt: float) -> dict:
+    """Peak responses of each substructure output (prefix bridge3d., bridge., tunnel.;
+    accelerations low-passed as :func:`response_peak` does), and the bridge deck
+    accelerations as the indices evaluate them (EN 1990 A2 band)."""
     out: dict = {}
     for name, values in results.items():
         if not isinstance(name, str) or "." not in name:
             continue
         who, channel = name.split(".", 1)
         if who in LINE_KINDS or who.startswith(LINE_KINDS):
-            out.setdefault(who, {})[channel] = _peak(values)
+            out.setdefault(who, {})[channel] = response_peak(values, dt, channel)
     for name, entry in indices.items():
         if name.startswith("bridge_span") and name.endswith("peak_deck_acceleration"):
             out.setdefault("deck_acceleration_en1990", {})[name] = float(entry["value"])
@@ -345,7 +419,8 @@ def markdown(rows: list[dict]) -> str:
                      + f" | {r['wheel_load_max_kN']:.1f} | {r['wheel_load_min_kN']:.1f} | "
                      f"{_fmt(r['carbody_vertical_acceleration_max'])} | "
                      f"{_fmt(r['carbody_lateral_acceleration_max'])} |")
-    lines += ["", "## Track responses along the line (peak |value| at each observation point)", ""]
+    lines += ["", "## Track responses along the line (peak |value| at each observation point; "
+              f"accelerations low-passed at {ACCELERATION_CUTOFF:g} Hz)", ""]
     for r in rows:
         a = r["along_line"]
         lines += [f"**{r['variant']}, {r['cars']} cars, {r['speed_kmh']:g} km/h, {r['spectrum']}**", "",
@@ -356,7 +431,8 @@ def markdown(rows: list[dict]) -> str:
                          f"{_fmt(a['rail_acceleration'][i])} | {_fmt(a['slab_acceleration'][i])} | "
                          f"{_fmt(1e3 * a['rail_displacement'][i])} | {_fmt(1e3 * a['slab_displacement'][i])} |")
         lines.append("")
-    lines += ["## Substructure responses (peak |value|)", ""]
+    lines += [f"## Substructure responses (peak |value|; accelerations low-passed at {ACCELERATION_CUTOFF:g} Hz, "
+              "the deck's EN 1990 values in its own band)", ""]
     for r in rows:
         if not r["substructures"]:
             continue
@@ -367,6 +443,18 @@ def markdown(rows: list[dict]) -> str:
                 if channel.endswith(("velocity",)):
                     continue
                 lines.append(f"| {who}.{channel} | {_fmt(value)} |")
+        lines.append("")
+    spans = [(r, e) for r in rows for e in r.get("bridge_spans", []) if "frequency_hz" in e]
+    if spans:
+        lines += ["## Bridge spans: frequency after the train has left, and resonance speeds", "",
+                  "v_k = f·d/k: every k-th deck oscillation one car (length d) passes.", "",
+                  "| variant | cars | km/h | spectrum | span | free vibration [s] | f [Hz] | d [m] | "
+                  "v_1 / v_2 / v_3 [km/h] |", "|---|---|---|---|---|---|---|---|---|"]
+        for r, e in spans:
+            speeds = " / ".join(f"{v:.0f}" for v in e.get("resonance_speeds_kmh", []))
+            lines.append(f"| {r['variant']} | {r['cars']} | {r['speed_kmh']:g} | {r['spectrum']} | "
+                         f"{e['structure']} {e['span']} | {e['free_vibration_s']:.2f} | "
+                         f"{e['frequency_hz']:.2f} | {e.get('car_length_m', float('nan')):.2f} | {speeds} |")
         lines.append("")
     lines += ["## The runs", "",
               "| variant | cars | km/h | spectrum | DOFs (vehicle / track window / substructures) | steps | "
@@ -380,6 +468,13 @@ def markdown(rows: list[dict]) -> str:
                      f"{r['iterations_mean']:.2f} / {r['iterations_max']} | {r['wall_s']:.0f} | "
                      f"{r['wall_per_step_s']:.3f} | {_fmt(r['real_time_factor'])} | "
                      f"{r['peak_rss_mib']:.0f} |")
+    lines += ["", "Each interface's convergence measure at the end of the step's iterations "
+              "(one loop iterates all of them together):", "",
+              "| variant | cars | km/h | spectrum | measure | median | max |", "|---|---|---|---|---|---|---|"]
+    for r in rows:
+        for name, m in r.get("measures", {}).items():
+            lines.append(f"| {r['variant']} | {r['cars']} | {r['speed_kmh']:g} | {r['spectrum']} | {name} "
+                         f"[{m['unit']}] | {m['median']:.3g} | {m['max']:.3g} |")
     return "\n".join(lines) + "\n"
 
 
@@ -450,7 +545,9 @@ def plot_report(output: Path, rows: list[dict]) -> dict:
                      label=f"{r['variant']}, Y/Q left")
         a = r["along_line"]
         axes[3].plot(a["positions"], a["rail_acceleration"], "o" + style, ms=4, label=f"{r['variant']}: rail")
-        axes[4].plot(a["positions"], a["slab_acceleration"], "s" + style, ms=4, label=f"{r['variant']}: slab")
+        slab = np.asarray(a["slab_acceleration"], dtype=float)
+        axes[4].plot(a["positions"], np.where(slab > 0, slab, np.nan), "s" + style, ms=4,   # log axis
+                     label=f"{r['variant']}: slab")
         if r["variant"] == "line":
             for item in r["structures"]:
                 peaks = r["substructures"].get(item["name"], {})
@@ -465,8 +562,8 @@ def plot_report(output: Path, rows: list[dict]) -> dict:
     axes[0].set_ylabel("Q, leading wheelset [kN]")
     axes[1].set_ylabel("Y, leading wheelset [kN]")
     axes[2].set_ylabel("Y/Q, leading wheel")
-    axes[3].set_ylabel("peak rail acceleration [m/s²]")
-    axes[4].set_ylabel("peak slab / deck / invert\nacceleration [m/s²]")
+    axes[3].set_ylabel(f"peak rail acceleration\n(≤ {ACCELERATION_CUTOFF:g} Hz) [m/s²]")
+    axes[4].set_ylabel(f"peak slab / deck / invert\nacceleration (≤ {ACCELERATION_CUTOFF:g} Hz) [m/s²]")
     axes[4].set_yscale("log")
     axes[4].set_xlabel("position along the line [m] (leading wheel; observation points)")
     for ax in axes:
@@ -507,6 +604,7 @@ def plot_spectra(output: Path, rows: list[dict]) -> Path:
     """Top: the realised irregularity of each spectrum (Welch PSD of the profile the run
     used) against the spectrum's S(Ω); bottom: the car bodies' acceleration PSD."""
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import NullFormatter
     from scipy.signal import welch
 
     from fmus.track.irregularity import SPECTRA_BY_DIRECTION
@@ -533,14 +631,18 @@ def plot_spectra(output: Path, rows: list[dict]) -> Path:
                 continue
             values = np.asarray(profile.component(direction, x), dtype=float)
             f, psd = welch(values, fs=1.0 / dx, nperseg=min(values.size, 4096))
-            omega = 2 * np.pi * f[1:]
-            line, = ax.loglog(omega, psd[1:] / (2 * np.pi), lw=0.8, label=f"{r['spectrum']} (realised)")
+            omega = 2 * np.pi * f
+            shown = (omega >= 0.5 * omega_band[0]) & (omega <= 2.0 * omega_band[1])   # the band and a bit
+            line, = ax.loglog(omega[shown], psd[shown] / (2 * np.pi), lw=0.8, label=f"{r['spectrum']} (realised)")
             target = SPECTRA_BY_DIRECTION[direction][r["spectrum"]]
             band = np.geomspace(float(omega_band[0]), float(omega_band[1]), 60)
             ax.loglog(band, target.psd(band), "--", color=line.get_color(), lw=1.2,
                       label=f"{r['spectrum']} S(Ω)")
             ax.set_title(direction.replace("_", "-"), fontsize=9)
             ax.set_xlabel("Ω [rad/m]")
+            ax.xaxis.set_minor_formatter(NullFormatter())
+            low = float(np.min(target.psd(band))) / 100.0
+            ax.set_ylim(bottom=max(ax.get_ylim()[0], low))       # not the roll-off outside the band
         if r["speed_kmh"] == speed:
             dt = float(res["time"][1] - res["time"][0])
             for ax, name in ((axes[1][0], "vehicle.carbody_acceleration[1]"),
