@@ -307,16 +307,21 @@ def case_row(case_dir) -> dict | None:
             along[quantity + "_unfiltered"] = [_peak(v) for _, v in _series(results, column)]
     row["along_line"] = {"positions": [float(x) for x in positions], **along}
     row["substructures"] = substructure_peaks(results, indices, dt)
-    row["bridge_spans"] = span_frequencies(results, row["structures"], dt)
+    row["bridge_spans"] = span_frequencies(results, row["structures"], dt, resolved.get("substructures", []))
     return row
 
 
-def span_frequencies(results: dict, placed: list[dict], dt: float) -> list[dict]:
-    """Each bridge span's vertical frequency as the run shows it: the peak of the
-    mid-span acceleration's spectrum (zero-padded ×8, parabolic peak) in 1–30 Hz over the
-    free vibration after the train's last wheel has left the span — the deck with the
-    track on it, not the girder alone.  With the car length d from the wheel positions,
-    the resonance speeds v_k = f·d/k (k = 1, 2, 3: every k-th oscillation one car passes)."""
+def span_frequencies(results: dict, placed: list[dict], dt: float, specs: list[dict]) -> list[dict]:
+    """Each bridge span's vertical frequencies:
+
+    * ``bending_hz``: the span's first vertical bending mode of the bridge model alone
+      (the mode of the lowest 24 with the largest mid-span vertical amplitude, mass
+      normalised; the track's mass on the deck lowers it a little), and with the car
+      length d (from the wheel positions) the resonance speeds v_k = f·d/k, k = 1, 2, 3
+      (every k-th oscillation one car passes);
+    * ``free_vibration_hz``: what the run shows after the last wheel has left the span,
+      the peak of the mid-span displacement's spectrum in 1–30 Hz (zero-padded ×8,
+      parabolic peak): the deck with the track on it."""
     out: list[dict] = []
     points = _series(results, "vehicle.wheel_position")
     if not points:
@@ -325,22 +330,48 @@ def span_frequencies(results: dict, placed: list[dict], dt: float) -> list[dict]
     per_car = 16                  # 4 wheelsets × 2 wheels × (lateral, vertical) points
     car = float(points[0][1][0] - points[per_car][1][0]) if len(points) > per_car else None
     for item in placed:
+        spec = next((s for s in specs if s["name"] == item["name"]), None)
+        bending = bridge_bending_frequencies(spec) if spec is not None else []
         for k, end in enumerate(item.get("span_ends", [])):
-            name = f"{item['name']}.bridge_span{k + 1}_midspan_acceleration"
+            name = f"{item['name']}.bridge_span{k + 1}_midspan_displacement"
             if name not in results:
                 continue
-            gone = np.flatnonzero(trailing > end)
             entry: dict = {"structure": item["name"], "span": k + 1, "free_vibration_s": 0.0}
+            if k < len(bending):
+                entry["bending_hz"] = bending[k]
+                if car:
+                    entry["car_length_m"] = car
+                    entry["resonance_speeds_kmh"] = [3.6 * bending[k] * car / m for m in (1, 2, 3)]
+            gone = np.flatnonzero(trailing > end)
             if gone.size:
                 x = np.asarray(results[name], dtype=float)[gone[0]:]
                 entry["free_vibration_s"] = float(x.size * dt)
                 if x.size * dt >= 0.5:
-                    entry["frequency_hz"] = spectral_peak(x, dt, (1.0, 30.0))
-                    if car:
-                        entry["car_length_m"] = car
-                        entry["resonance_speeds_kmh"] = [3.6 * entry["frequency_hz"] * car / m for m in (1, 2, 3)]
+                    entry["free_vibration_hz"] = spectral_peak(x, dt, (1.0, 30.0))
             out.append(entry)
     return out
+
+
+_BENDING: dict = {}
+
+
+def bridge_bending_frequencies(spec: dict) -> list[float]:
+    """First vertical bending frequency [Hz] of each span of a ``bridge3d`` (the model
+    alone, :meth:`fmus.bridge.model3d.Bridge3DModel.modes`); [] for another kind."""
+    if spec.get("kind") != "bridge3d":
+        return []
+    key = json.dumps(spec["parameters"], sort_keys=True, default=str)
+    if key not in _BENDING:
+        from fmus.bridge.model3d import Bridge3DModel, Bridge3DParameters
+        model = Bridge3DModel(Bridge3DParameters.from_dict(spec["parameters"]))
+        omega, shapes = model.modes(count=24)
+        rows = model.output_matrices[0]
+        frequencies = []
+        for k in range(len(model.span_starts)):
+            vertical = np.abs(rows[model.channel_names.index(f"bridge_span{k + 1}_midspan_displacement")] @ shapes)
+            frequencies.append(float(omega[int(np.argmax(vertical))] / (2 * np.pi)))
+        _BENDING[key] = frequencies
+    return list(_BENDING[key])
 
 
 def spectral_peak(values, dt: float, band: tuple[float, float], padding: int = 8) -> float:
@@ -444,17 +475,20 @@ def markdown(rows: list[dict]) -> str:
                     continue
                 lines.append(f"| {who}.{channel} | {_fmt(value)} |")
         lines.append("")
-    spans = [(r, e) for r in rows for e in r.get("bridge_spans", []) if "frequency_hz" in e]
+    spans = [(r, e) for r in rows for e in r.get("bridge_spans", [])]
     if spans:
-        lines += ["## Bridge spans: frequency after the train has left, and resonance speeds", "",
-                  "v_k = f·d/k: every k-th deck oscillation one car (length d) passes.", "",
-                  "| variant | cars | km/h | spectrum | span | free vibration [s] | f [Hz] | d [m] | "
-                  "v_1 / v_2 / v_3 [km/h] |", "|---|---|---|---|---|---|---|---|---|"]
+        lines += ["## Bridge spans: bending frequency, resonance speeds, free vibration", "",
+                  "f1: the span's first vertical bending mode of the bridge model alone; "
+                  "v_k = f1·d/k: every k-th deck oscillation one car (length d) passes; "
+                  "free vibration: the mid-span displacement's spectral peak after the last wheel left.", "",
+                  "| variant | cars | km/h | spectrum | span | f1 [Hz] | d [m] | v_1 / v_2 / v_3 [km/h] | "
+                  "free vibration [s] | its peak [Hz] |", "|---|---|---|---|---|---|---|---|---|---|"]
         for r, e in spans:
             speeds = " / ".join(f"{v:.0f}" for v in e.get("resonance_speeds_kmh", []))
             lines.append(f"| {r['variant']} | {r['cars']} | {r['speed_kmh']:g} | {r['spectrum']} | "
-                         f"{e['structure']} {e['span']} | {e['free_vibration_s']:.2f} | "
-                         f"{e['frequency_hz']:.2f} | {e.get('car_length_m', float('nan')):.2f} | {speeds} |")
+                         f"{e['structure']} {e['span']} | {_fmt(e.get('bending_hz'))} | "
+                         f"{_fmt(e.get('car_length_m'))} | {speeds} | {e['free_vibration_s']:.2f} | "
+                         f"{_fmt(e.get('free_vibration_hz'))} |")
         lines.append("")
     lines += ["## The runs", "",
               "| variant | cars | km/h | spectrum | DOFs (vehicle / track window / substructures) | steps | "
