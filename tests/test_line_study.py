@@ -104,7 +104,7 @@ def tiny_study(tmp_path_factory):
 
 
 def test_the_report_is_the_runs_numbers(tiny_study):
-    rows = json.loads((tiny_study / "line_study.json").read_text())
+    rows = json.loads((tiny_study / "line_study.json").read_text())["cases"]
     assert [r["variant"] for r in rows] == ["line", "plain"]
     for r in rows:
         results = read_results(tiny_study / r["folder"])

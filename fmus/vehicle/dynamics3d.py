@@ -47,6 +47,7 @@ from .rigid3d import (
     RigidBodyTrain,
 )
 
+BACKTRACK_LIMIT = 1.0 / 64.0     # smallest fraction of a Newton step the line search tries
 NEWMARK_BETA = 0.25
 NEWMARK_GAMMA = 0.5
 
@@ -230,7 +231,7 @@ class NonlinearVehicleSimulation:
     def __init__(self, system: WheelsetSystem, contact: WheelsetRailContact, time_step: float,
                  speed: float | Callable[[float], float], rails=None, curvature: float = 0.0,
                  cant: float = 0.0, start_position: float = 0.0, tolerance: float = 1e-8,
-                 max_iterations: int = 25, displacement_tolerance: float = 1e-12):
+                 max_iterations: int = 60, displacement_tolerance: float = 1e-12):
         if not time_step > 0:
             raise ValueError(f"time_step = {time_step!r} must be > 0 s")
         self.system = system
@@ -563,6 +564,8 @@ class NonlinearVehicleSimulation:
         residual = np.zeros(n + p)
         error = math.inf
         errors = []
+        accepted = None          # (u, f, update, error) of the last point Newton stepped from
+        fraction = 1.0
         for iteration in range(1, self.max_iterations + 1):
             self.iterations = iteration
             a1 = (u1 - base_u) * c1
@@ -577,6 +580,13 @@ class NonlinearVehicleSimulation:
             errors.append(error)
             if error <= self.tolerance * self.force_scale:
                 break
+            if accepted is not None and error > accepted[3] and fraction > BACKTRACK_LIMIT:
+                # the full Newton step made things worse (a contact point jumping onto the
+                # flange, a wheel lifting): back along it (backtracking line search)
+                fraction *= 0.5
+                u1 = accepted[0] + fraction * accepted[2][:n]
+                f = accepted[1] + fraction * accepted[2][n:]
+                continue
             update = solve_bordered(
                 k_q + c2 * c_q - dynamic,
                 sum(rail.generalised_rail[name] @ of_f[name] for name in RAIL_QUANTITIES),
@@ -584,6 +594,7 @@ class NonlinearVehicleSimulation:
                 np.eye(p) - sum((P_z @ vertical[3][name] + P_y @ lateral[3][name]) @ of_f[name]
                                 for name in RAIL_QUANTITIES),
                 -residual, self.vehicle_blocks)
+            accepted, fraction = (u1, f, update, error), 1.0
             u1 = u1 + update[:n]
             f = f + update[n:]
             if float(np.max(np.abs(update[:n]))) <= self.displacement_tolerance:

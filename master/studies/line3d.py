@@ -306,6 +306,7 @@ def case_row(case_dir) -> dict | None:
         if quantity.endswith("acceleration"):
             along[quantity + "_unfiltered"] = [_peak(v) for _, v in _series(results, column)]
     row["along_line"] = {"positions": [float(x) for x in positions], **along}
+    row["irregularity_rms_mm"] = irregularity_rms(resolved["irregularity"])
     row["substructures"] = substructure_peaks(results, indices, dt)
     row["bridge_spans"] = span_frequencies(results, row["structures"], dt, resolved.get("substructures", []))
     return row
@@ -391,6 +392,18 @@ def spectral_peak(values, dt: float, band: tuple[float, float], padding: int = 8
     return float(frequency[i])
 
 
+def irregularity_rms(irregularity: dict) -> dict:
+    """RMS [mm] of each direction of a run's 3-D irregularity, inside its tapers."""
+    from fmus.track.irregularity3d import make_irregularity_3d
+    profile = make_irregularity_3d(irregularity)
+    taper = float(irregularity.get("taper_length", 0.0))
+    start = float(irregularity.get("start", 0.0)) + taper
+    x = np.arange(start, start + float(irregularity.get("length", 0.0)) - 2 * taper, 0.05)
+    if x.size < 2:
+        return {}
+    return {d: 1e3 * float(np.std(profile.component(d, x))) for d in profile.active_directions}
+
+
 def response_peak(values, dt: float, name: str) -> float:
     """Peak |value|; an acceleration low-passed at :data:`ACCELERATION_CUTOFF` first.
     Unfiltered, the track's accelerations hold content up to the Nyquist frequency that
@@ -430,6 +443,37 @@ def collect(output) -> list[dict]:
     return rows
 
 
+def unfinished(output) -> list[dict]:
+    """The cases in ``output`` that did not complete: what they are, their status and
+    error, and how far their (readable) results got."""
+    out = []
+    for case_dir in sorted(Path(output).glob("case_*")):
+        record = read_case(case_dir)
+        if record is not None and record.get("status") == "completed":
+            continue
+        try:
+            spec = json.loads((case_dir / "case_input.json").read_text())["scenario"]
+        except (OSError, ValueError, KeyError):
+            continue
+        try:
+            item_rms = irregularity_rms(_scenario(spec, Path(".")).irregularity)
+        except (ValueError, KeyError):
+            item_rms = {}
+        item = {"folder": case_dir.name, "name": spec.get("scenario", {}).get("name", case_dir.name),
+                "irregularity_rms_mm": item_rms,
+                "status": (record or {}).get("status", "not started"),
+                "error": ((record or {}).get("error") or "").split("\n")[0]}
+        try:
+            from master.output.results import read_results
+            results = read_results(case_dir)
+            item["time_reached_s"] = float(results["time"][-1])
+            item["position_reached_m"] = float(results["vehicle.wheel_position[1]"][-1])
+        except (OSError, ValueError, KeyError, IndexError):
+            pass
+        out.append(item)
+    return out
+
+
 def _fmt(value, digits: int = 3) -> str:
     if value is None or (isinstance(value, float) and not math.isfinite(value)):
         return "–"
@@ -450,6 +494,10 @@ def markdown(rows: list[dict]) -> str:
                      + f" | {r['wheel_load_max_kN']:.1f} | {r['wheel_load_min_kN']:.1f} | "
                      f"{_fmt(r['carbody_vertical_acceleration_max'])} | "
                      f"{_fmt(r['carbody_lateral_acceleration_max'])} |")
+    lines += ["", "Irregularity of each case (RMS inside the tapers, mm): "
+              + "; ".join(f"{r['spectrum']} " + ", ".join(f"{d.replace('_', '-')} {v:.2f}"
+                                                           for d, v in r.get("irregularity_rms_mm", {}).items())
+                          for r in {r["spectrum"]: r for r in rows}.values()) + "."]
     lines += ["", "## Track responses along the line (peak |value| at each observation point; "
               f"accelerations low-passed at {ACCELERATION_CUTOFF:g} Hz)", ""]
     for r in rows:
@@ -529,8 +577,19 @@ def write_report(output) -> dict:
     rows = collect(output)
     if not rows:
         raise ValueError(f"line study: no completed case in {str(output)!r}")
-    (output / "line_study.json").write_text(json.dumps(rows, indent=2, default=float))
-    (output / "line_study.md").write_text(markdown(rows))
+    others = unfinished(output)
+    (output / "line_study.json").write_text(json.dumps({"cases": rows, "not_completed": others},
+                                                       indent=2, default=float))
+    text = markdown(rows)
+    if others:
+        text += "\n## Cases that did not complete (their results so far are in their folders)\n\n" \
+                "| case | status | reached t [s] | leading wheel at [m] | irregularity RMS [mm] | error |\n" \
+                "|---|---|---|---|---|---|\n"
+        text += "".join(f"| {o['name']} | {o['status']} | {_fmt(o.get('time_reached_s'))} | "
+                        f"{_fmt(o.get('position_reached_m'))} | "
+                        + ", ".join(f"{d.replace('_', '-')} {v:.2f}" for d, v in o["irregularity_rms_mm"].items())
+                        + f" | {o['error']} |\n" for o in others)
+    (output / "line_study.md").write_text(text)
     paths = {"table": output / "line_study.md", "rows": output / "line_study.json"}
     paths.update(plot_report(output, rows))
     return {"rows": rows, "paths": {k: str(v) for k, v in paths.items()}}
