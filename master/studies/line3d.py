@@ -597,6 +597,14 @@ def write_report(output) -> dict:
 
 # ----------------------------------------------------------------------------- plots
 
+def _save(fig, path: Path) -> Path:
+    import matplotlib.pyplot as plt
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
 def _shade(ax, placed: list[dict]) -> None:
     colours = {"bridge3d": "tab:blue", "bridge": "tab:blue", "tunnel": "tab:brown"}
     for s in placed:
@@ -665,10 +673,7 @@ def plot_report(output: Path, rows: list[dict]) -> dict:
         ax.legend(fontsize=6, ncol=2)
     fig.suptitle(f"{chosen[0]['cars']} cars at {speed:g} km/h, {spectrum}: with (solid) and without "
                  "(dotted) the substructures", y=0.995)
-    fig.tight_layout()
-    paths["responses"] = output / "line_responses.png"
-    fig.savefig(paths["responses"], dpi=100)
-    plt.close(fig)
+    paths["responses"] = _save(fig, output / "line_responses.png")
 
     paths["spectra"] = plot_spectra(output, rows)
     speeds_plot = plot_speeds(output, rows)
@@ -686,10 +691,7 @@ def plot_report(output: Path, rows: list[dict]) -> dict:
     ax.set_ylabel("coupling iterations\nper step")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=7)
-    fig.tight_layout()
-    paths["run"] = output / "line_run.png"
-    fig.savefig(paths["run"], dpi=100)
-    plt.close(fig)
+    paths["run"] = _save(fig, output / "line_run.png")
     return paths
 
 
@@ -753,11 +755,7 @@ def plot_spectra(output: Path, rows: list[dict]) -> Path:
         ax.grid(True, which="both", alpha=0.25)
         if ax.get_visible() and ax.lines:
             ax.legend(fontsize=6)
-    fig.tight_layout()
-    path = output / "line_spectra.png"
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
+    return _save(fig, output / "line_spectra.png")
 
 
 def plot_speeds(output: Path, rows: list[dict]) -> Path | None:
@@ -786,11 +784,7 @@ def plot_speeds(output: Path, rows: list[dict]) -> Path | None:
         ax.grid(True, alpha=0.3)
         if ax.lines:
             ax.legend(fontsize=6)
-    fig.tight_layout()
-    path = output / "line_speeds.png"
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
+    return _save(fig, output / "line_speeds.png")
 
 
 def _speed_value(row: dict, key: str):
