@@ -66,6 +66,23 @@ def run_beside_monolithic(system: CoupledSystem, s, steps: int, channels: dict):
     return {name: (np.array(a), np.array(b)) for name, (a, b) in got.items()}, reports, mono
 
 
+def step_beside_monolithic_3d(system: CoupledSystem, mono, steps: int, observed=None):
+    """Initialize the 3-D monolithic solver ``mono`` and step it beside ``system``: the
+    vehicle's contact forces of both, per step, and (``observed`` = (participant,
+    output)) that output of the co-simulation per step."""
+    mono.initialize()
+    co, ref, seen = [], [], []
+    for _ in range(steps):
+        system.step()
+        mono.step()
+        co.append(system.participants["vehicle"].get_outputs(["contact_force"])["contact_force"])
+        ref.append(mono.forces.copy())
+        if observed is not None:
+            who, output = observed
+            seen.append(system.participants[who].get_outputs([output])[output])
+    return np.array(co), np.array(ref), np.array(seen)
+
+
 def relative_error(co: np.ndarray, ref: np.ndarray) -> float:
     return float(np.max(np.abs(co - ref)) / np.max(np.abs(ref)))
 

@@ -540,3 +540,20 @@ def test_modal_bridge_with_static_correction_carries_point_loads_exactly():
         q = np.linalg.solve(modal.stiffness.toarray(), modal.point_load_vector(x, [1e5], [y], [component]))
         reduced = modal.interface_rows(x, [y], [component]).apply(q)[0]
         assert reduced == pytest.approx(full, rel=1e-9)
+
+
+def test_the_line_studys_span_bending_frequency_is_the_beam_frequency():
+    """The line study's f1 per span (the mode with the largest mid-span vertical
+    amplitude, master.studies.line3d.bridge_bending_frequencies), on a free-sliding
+    rigid-bearing span: the simply supported Timoshenko beam's, within the beam-theory
+    tolerance, and the same mode as this file's vertical-mode pick."""
+    from master.studies.line3d import bridge_bending_frequencies
+    span = Span3DParameters(damping_ratio=0.0)
+    model = rigid_bridge(span, longitudinal=SOFT)
+    p, s = model.parameters, span.section()
+    f_timoshenko, _ = timoshenko_frequency(p.youngs_modulus, p.shear_modulus, p.density, s.area,
+                                           s.inertia_vertical, s.shear_area_vertical, span.length)
+    (f1,) = bridge_bending_frequencies({"kind": "bridge3d", "parameters": p.to_dict()})
+    assert abs(f1 / f_timoshenko - 1) < BEAM_THEORY_TOLERANCE, (f1, f_timoshenko)
+    assert f1 == pytest.approx(first_modes(model)["vertical"], rel=1e-6)
+    assert bridge_bending_frequencies({"kind": "bridge", "parameters": {}}) == []

@@ -28,7 +28,13 @@ from fmus.track.window import TrackWindow
 from master.reference.monolithic3d import Monolithic3D, TrackOnSubstructure
 from master.scenario import models
 from master.scenario.scenario import scenario_from_dict
-from tests.cosim_helpers import TIGHT, fmu_system, in_process_system, relative_error
+from tests.cosim_helpers import (
+    TIGHT,
+    fmu_system,
+    in_process_system,
+    relative_error,
+    step_beside_monolithic_3d,
+)
 from tests.test_track3d import lateral_case
 from tests.test_vehicle3d_cosim import VERTICAL, vertical_special_case
 
@@ -138,16 +144,7 @@ def run_beside_monolithic_3d_over_substructure(system, s, steps: int, name: str 
     ground = TrackOnSubstructure(window, substructure)
     mono = Monolithic3D(vehicle.simulation, ground, vehicle.lateral_map, vehicle.vertical_map,
                         vehicle.point_wheelset, window=window if s.window_margin else None)
-    mono.initialize()
-    co, ref, interface = [], [], []
-    for _ in range(steps):
-        system.step()
-        mono.step()
-        co.append(system.participants["vehicle"].get_outputs(["contact_force"])["contact_force"])
-        ref.append(mono.forces.copy())
-        interface.append(system.participants[name].get_outputs(
-            ["interface_displacement"])["interface_displacement"])
-    return np.array(co), np.array(ref), np.array(interface)
+    return step_beside_monolithic_3d(system, mono, steps, (name, "interface_displacement"))
 
 
 def test_3d_vehicle_on_the_3d_track_over_the_bridge_equals_the_assembled_monolithic_solution():
@@ -271,14 +268,8 @@ def run_beside_monolithic_3d_over_the_line(system, s, steps: int):
         start = groups[-1].stop
     mono = Monolithic3D(vehicle.simulation, TrackOnSubstructure(window, substructures, groups),
                         vehicle.lateral_map, vehicle.vertical_map, vehicle.point_wheelset)
-    mono.initialize()
-    co, ref = [], []
-    for _ in range(steps):
-        system.step()
-        mono.step()
-        co.append(system.participants["vehicle"].get_outputs(["contact_force"])["contact_force"])
-        ref.append(mono.forces.copy())
-    return np.array(co), np.array(ref)
+    co, ref, _ = step_beside_monolithic_3d(system, mono, steps)
+    return co, ref
 
 
 def test_a_line_of_a_tunnel_and_a_bridge_equals_the_assembled_monolithic_solution():

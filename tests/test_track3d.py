@@ -21,7 +21,7 @@ import pytest
 from fmus.track.model import TrackModel
 from fmus.track.model3d import Track3DModel, Track3DParameters
 from master.scenario.scenario import scenario_from_dict
-from tests.cosim_helpers import fmu_system, in_process_system, relative_error
+from tests.cosim_helpers import fmu_system, in_process_system, relative_error, step_beside_monolithic_3d
 from tests.test_vehicle3d_cosim import run_beside_vertical_monolithic, vertical_special_case
 
 FREE_AXIAL = {"fastening_longitudinal_stiffness": 100.0}      # N/m: the axial DOFs held only
@@ -152,14 +152,8 @@ def run_beside_monolithic_3d(system, s, steps: int):
     vehicle = models.make_component("vehicle", models.component_configs(s)["vehicle"])
     mono = Monolithic3D(vehicle.simulation, models.track_model(s), vehicle.lateral_map,
                         vehicle.vertical_map, vehicle.point_wheelset)
-    mono.initialize()
-    co, ref = [], []
-    for _ in range(steps):
-        system.step()
-        mono.step()
-        co.append(system.participants["vehicle"].get_outputs(["contact_force"])["contact_force"])
-        ref.append(mono.forces.copy())
-    return np.array(co), np.array(ref)
+    co, ref, _ = step_beside_monolithic_3d(system, mono, steps)
+    return co, ref
 
 
 @pytest.mark.parametrize("track_model", ["ballasted3d", "ballasted"])
