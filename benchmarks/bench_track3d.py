@@ -6,6 +6,10 @@ participant, coupling iterations per step, real-time factor and peak memory, eac
 in its own process (its own peak RSS).  Prints figures, asserts nothing.
 
     python benchmarks/bench_track3d.py [--steps 300] [--warmup 0] [--backend in-process|fmu] [--case NAME]
+                                       [--time-step 2e-4]
+
+The real-time factor depends on Δt: 2e-4 s is this benchmark's historical setting, 5e-4 s
+the step of the 3-D studies (converged for the indices: ``master.studies.time_step``).
 """
 from __future__ import annotations
 
@@ -62,9 +66,9 @@ SUBSTRUCTURES = ("bridge", "bridge3d", "tunnel")
 
 
 
-def scenario_data(name: str) -> dict:
+def scenario_data(name: str, time_step: float = 2e-4) -> dict:
     case = CASES[name]
-    data = {"scenario": {"name": name, "speed_kmh": 300.0, "time_step": 2e-4,
+    data = {"scenario": {"name": name, "speed_kmh": 300.0, "time_step": time_step,
                          "backend": "in-process", **case.get("scenario", {})},
             "vehicle": {"count": case["count"], "model": "3d"},
             "track": case["track"], "irregularity": IRREGULARITY}
@@ -72,12 +76,12 @@ def scenario_data(name: str) -> dict:
     return data
 
 
-def worker(name: str, steps: int, backend: str, warmup: int = 0) -> dict:
+def worker(name: str, steps: int, backend: str, warmup: int = 0, time_step: float = 2e-4) -> dict:
     from master.cosim.coupling import CoupledSystem
     from master.run import fmu_participants, in_process_participants
     from master.scenario import models
     from master.scenario.scenario import scenario_from_dict
-    s = scenario_from_dict(scenario_data(name))
+    s = scenario_from_dict(scenario_data(name, time_step))
     started = time.perf_counter()
     folder = tempfile.mkdtemp()
     participants = (fmu_participants(s, Path(folder)) if backend == "fmu"
@@ -123,10 +127,12 @@ def main() -> None:
                         help="untimed steps first (steady state after the column fill)")
     parser.add_argument("--backend", choices=("in-process", "fmu"), default="in-process")
     parser.add_argument("--case", choices=tuple(CASES))
+    parser.add_argument("--time-step", type=float, default=2e-4, help="Δt [s]")
     parser.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.worker:
-        print(RESULT + json.dumps(worker(args.case, args.steps, args.backend, args.warmup)))
+        print(RESULT + json.dumps(worker(args.case, args.steps, args.backend, args.warmup,
+                                         args.time_step)))
         return
     names = [args.case] if args.case else list(CASES)
     print(f"{'case':38s} {'backend':10s} {'track DOFs':>10s} {'veh DOFs':>8s} {'sub DOFs':>8s} "
@@ -135,7 +141,7 @@ def main() -> None:
     for name in names:
         done = subprocess.run([sys.executable, __file__, "--worker", "--case", name, "--steps",
                                str(args.steps), "--backend", args.backend, "--warmup",
-                               str(args.warmup)],
+                               str(args.warmup), "--time-step", str(args.time_step)],
                               capture_output=True, text=True, cwd=ROOT)
         line = [x for x in done.stdout.splitlines() if x.startswith(RESULT)]
         if not line:

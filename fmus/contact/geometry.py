@@ -459,7 +459,8 @@ class ContactGeometryState:
       contact (Johnson, *Contact Mechanics*, ch. 4);
     * second contact per wheel: ``secondary_gap`` [m] (vertical; inf if none),
       ``secondary_wheel_lateral``, ``secondary_rail_lateral``, ``secondary_rolling_radius``,
-      ``secondary_contact_angle`` (nan if none).
+      ``secondary_contact_angle``, ``secondary_wheel_curvature``,
+      ``secondary_rail_curvature`` (transverse, as the primary's; nan if none).
     """
 
     # (set from the table's columns in __init__)
@@ -479,6 +480,8 @@ class ContactGeometryState:
     secondary_rail_lateral: np.ndarray
     secondary_rolling_radius: np.ndarray
     secondary_contact_angle: np.ndarray
+    secondary_wheel_curvature: np.ndarray
+    secondary_rail_curvature: np.ndarray
 
     WHEELSET_FIELDS: ClassVar[tuple] = ("roll_angle", "vertical_position")
     WHEEL_FIELDS: ClassVar[tuple] = (
@@ -486,7 +489,7 @@ class ContactGeometryState:
         "contact_angle", "contact_angle_track", "wheel_transverse_curvature",
         "rail_transverse_curvature", "wheel_longitudinal_curvature", "secondary_gap",
         "secondary_wheel_lateral", "secondary_rail_lateral", "secondary_rolling_radius",
-        "secondary_contact_angle")
+        "secondary_contact_angle", "secondary_wheel_curvature", "secondary_rail_curvature")
 
     def __init__(self, values: np.ndarray):
         self.values = values
@@ -558,13 +561,12 @@ class ContactGeometryTable:
             per_wheel["rail_transverse_curvature"].append(p.rail_transverse_curvature)
             per_wheel["wheel_longitudinal_curvature"].append(math.cos(delta) / p.rolling_radius)
             if q is None:
-                values = (math.inf, math.nan, math.nan, math.nan, math.nan)
+                values = (math.inf,) + (math.nan,) * 6
             else:
                 values = (max(q.gap, 0.0), q.wheel_lateral, q.rail_lateral, q.rolling_radius,
-                          q.contact_angle)
-            for name, value in zip(("secondary_gap", "secondary_wheel_lateral",
-                                    "secondary_rail_lateral", "secondary_rolling_radius",
-                                    "secondary_contact_angle"), values):
+                          q.contact_angle, q.wheel_transverse_curvature,
+                          q.rail_transverse_curvature)
+            for name, value in zip(ContactGeometryState.WHEEL_FIELDS[9:], values):
                 per_wheel[name].append(value)
         row = [solution.roll_angle, solution.vertical_position]
         for name in ContactGeometryState.WHEEL_FIELDS:

@@ -48,6 +48,7 @@ from typing import ClassVar
 import numpy as np
 
 from ..fem.parameters import ParameterSet, parameter
+from .compiled import CompiledWheelsetContact
 from .creep import (
     ContactParameters,
     CreepForces,
@@ -160,6 +161,31 @@ class WheelsetRailContact:
         self.centred_contact_angle = np.array(centred.contact_angle, dtype=float)
         self.centred_lateral = SIDES * (self.taping_line_position + np.asarray(centred.wheel_lateral))
         self.nominal_half_distance = 0.5 * float(np.sum(np.abs(self.centred_lateral)))
+        self.use_compiled = True       # the C kernel where it has the model (else numpy)
+        self._compiled: CompiledWheelsetContact | None = None
+        self._compiled_for: tuple | None = None     # the settings it was built for
+
+    def __getstate__(self):
+        state = self.__dict__.copy()
+        state["_compiled"], state["_compiled_for"] = None, None   # ctypes: rebuilt
+        return state
+
+    def _settings(self) -> tuple:
+        coefficients = self.creep_coefficients
+        return (id(self.table), self.creep_law, None if coefficients is None else tuple(coefficients),
+                self.fixed_hertz_constant, self.contact_damping, self.two_point,
+                self.two_point_min_angle, self.spin_creep, self.min_curvature_sum,
+                tuple(sorted(self.law_options.items())), self.parameters.friction_coefficient,
+                self.modulus)
+
+    def compiled(self) -> CompiledWheelsetContact | None:
+        """The compiled evaluation of this model (``fmus.contact.compiled``), or None;
+        rebuilt when a setting changed (e.g. ``creep_law``)."""
+        settings = self._settings()
+        if settings != self._compiled_for:
+            self._compiled = CompiledWheelsetContact.of(self)
+            self._compiled_for = settings
+        return self._compiled
 
     # --- pieces ---------------------------------------------------------------------
 
@@ -203,7 +229,16 @@ class WheelsetRailContact:
         """Forces for wheelset DOFs ``q`` and rates ``q_dot`` (…, n_ws, 5) at forward speed
         V [m/s]; rail positions and velocities per wheel (…, n_ws, 2) [m, m/s]; the track
         direction ``track_yaw`` [rad] at each wheelset (n_ws,) relative to the vehicle
-        frame and the curvature κ [1/m] (positive: curving to the right)."""
+        frame and the curvature κ [1/m] (positive: curving to the right).  Runs in the
+        compiled kernel where it has the model (``use_compiled``), else in numpy."""
+        if self.use_compiled:
+            kernel = self.compiled()
+            if kernel is not None:
+                result = kernel.evaluate(q, q_dot, speed, rail_lateral, rail_vertical,
+                                         rail_lateral_velocity, rail_vertical_velocity,
+                                         track_yaw, curvature)
+                if result is not None:
+                    return result
         q = np.asarray(q, dtype=float)
         q_dot = np.asarray(q_dot, dtype=float)
         y, z, roll, yaw = (q[..., i, None] for i in range(4))
@@ -297,17 +332,12 @@ class WheelsetRailContact:
         if not np.any(active):
             return None
         s_w = np.where(active, s_w, 0.0)
-        u_r = np.where(active, _per_wheel(g.secondary_rail_lateral), 0.0)
         radius = np.where(active, _per_wheel(g.secondary_rolling_radius), self.centred_rolling_radius)
         angle = np.where(active, _per_wheel(g.secondary_contact_angle), 0.0)
         lateral = SIDES * (self.taping_line_position + s_w)
-        _, f1, f2 = self.wheel.derivatives(s_w)
-        wheel_curvature = -f2 / (1.0 + f1 * f1) ** 1.5
-        if self.rail.is_point:
-            rail_curvature = np.full_like(s_w, np.inf)
-        else:
-            _, d1, d2 = self.rail.derivatives(u_r)
-            rail_curvature = d2 / (1.0 + d1 * d1) ** 1.5
+        # the transverse curvatures of the second contact, tabulated like the primary's
+        wheel_curvature = np.where(active, _per_wheel(g.secondary_wheel_curvature), 0.0)
+        rail_curvature = np.where(active, _per_wheel(g.secondary_rail_curvature), 0.0)
         c_h, a_sum, b_sum = self._hertz(angle, radius, wheel_curvature, rail_curvature)
         normal, _, _, force, moment = self._contact(np.where(active, second, 0.0), lateral, radius,
                                                     angle, c_h, a_sum, b_sum, motion)

@@ -22,7 +22,7 @@ import numpy as np
 
 from ..contact.normal import make_contact
 from ..fem.integrators import NewmarkBeta, StaticSolver
-from ..fem.point_coupling import PointCouplings
+from ..fem.point_coupling import PointCouplings, PointRows
 from .irregularity import NoIrregularity
 from .model import TrackModel
 from .window import TrackWindow
@@ -57,6 +57,7 @@ class TrackSubsystem:
         self.irregularity_rate = np.zeros(k)
         self._force = np.zeros(track.size)
         self._rows_time: float | None = None      # the state time the contact rows and η belong to
+        self._step_rows: PointRows | None = None  # the rows of a forced step (vehicle contact)
         self._static = StaticSolver()
 
     @property
@@ -113,6 +114,7 @@ class TrackSubsystem:
         c.rate_offset[...] = np.asarray(wheel_velocity) - self.irregularity_rate
         c.step(force)
         self.wheel_positions[...] = positions
+        self._step_rows = None                          # c.rows are this step's
         self._rows_time = self.integrator.time          # rows and eta belong to this state
 
     def _substructure_force(self, displacement, velocity) -> np.ndarray | None:
@@ -173,11 +175,12 @@ class TrackSubsystem:
             self._shift(bays)
             c = self.couplings
         force = self._substructure_force(substructure_displacement, substructure_velocity)
+        if bays:
+            self._rows_time = None              # the kept rows are of the old window
         self.track.fill_contact_rows(w.local(positions), c.rows)
         g_u, g_v = c.free_motion(force)
         compliance, rate_compliance = c.compliance()
         self._predicted_positions = positions.copy()
-        self._rows_time = None                  # the rows now belong to the next step
         return -g_u, -g_v, compliance, rate_compliance
 
     def forced_step(self, contact_forces) -> None:
@@ -187,18 +190,29 @@ class TrackSubsystem:
         self.couplings.forced_step(np.asarray(contact_forces, dtype=float))
         self._eta = self.irregularity.elevation(positions)
         self.wheel_positions[...] = positions
+        # the rows of this step, kept for the outputs (the next predict refills c.rows)
+        rows = self.couplings.rows
+        self._step_rows = PointRows(rows.dofs.copy(), rows.weights.copy())
         self._rows_time = self.integrator.time
 
     # --- outputs -----------------------------------------------------------------------
+    def _rows_of_state(self) -> PointRows | None:
+        """The contact rows at the wheels of the current state, if they are at hand."""
+        if self._rows_time != self.integrator.time:
+            return None
+        return self._step_rows if self._step_rows is not None else self.couplings.rows
+
     def rail_displacements(self) -> np.ndarray:
         """Rail displacement under each wheel (after a step: from the contact rows, −N·u)."""
-        if self._rows_time == self.integrator.time:
-            return -self.couplings.rows.apply(self.integrator.u)
+        rows = self._rows_of_state()
+        if rows is not None:
+            return -rows.apply(self.integrator.u)
         return self.track.rail_value(self.integrator.u, self.window.local(self.wheel_positions))
 
     def rail_velocities(self) -> np.ndarray:
-        if self._rows_time == self.integrator.time:
-            return -self.couplings.rows.apply(self.integrator.v)
+        rows = self._rows_of_state()
+        if rows is not None:
+            return -rows.apply(self.integrator.v)
         return self.track.rail_value(self.integrator.v, self.window.local(self.wheel_positions))
 
     def irregularities(self) -> np.ndarray:

@@ -241,6 +241,8 @@ class NonlinearVehicleSimulation:
         if not self.speed_of(0.0) > 0:
             raise ValueError(f"speed = {self.speed_of(0.0)!r} must be > 0 m/s")
         self.rails = rails if rails is not None else RailMotion()
+        self._rigid_rails_key: tuple | None = None
+        self._rigid_rails: RailState | None = None
         self.curvature = float(curvature)
         self.cant = float(cant)
         self.tolerance = float(tolerance)
@@ -268,6 +270,8 @@ class NonlinearVehicleSimulation:
         self._block_rows = system.wheelset_dofs[:, :, None] + 0 * system.wheelset_dofs[:, None, :]
         self._block_cols = system.wheelset_dofs[:, None, :] + 0 * system.wheelset_dofs[:, :, None]
         self.vehicle_blocks = uncoupled_blocks(system)
+        self._perturbation_cache: dict[bool, _Perturbations] = {}
+        self._rail_index_cache: _RailIndex | None = None
 
     # --- loads ----------------------------------------------------------------------
 
@@ -292,43 +296,42 @@ class NonlinearVehicleSimulation:
         return f
 
     def rail_state(self, t: float, position: float) -> RailState:
+        """The rails at the wheels: the rigid rails of :attr:`rails` (evaluated once per
+        (t, position): the Newton iterations of a step share them) plus the track's
+        lateral offset and its elastic motion."""
         v = float(self.speed_of(t))
-        state = self.rails(position + self.system.wheelset_offsets, v, t)
-        state.lateral = state.lateral + self.track_lateral[:, None] + self.elastic_rail_lateral
-        state.lateral_velocity = state.lateral_velocity + self.elastic_rail_lateral_velocity
-        state.vertical = state.vertical + self.elastic_rail
-        state.vertical_velocity = state.vertical_velocity + self.elastic_rail_velocity
-        return state
+        key = (t, position, v, id(self.rails))
+        if self._rigid_rails_key != key:
+            self._rigid_rails = self.rails(position + self.system.wheelset_offsets, v, t)
+            self._rigid_rails_key = key
+        rigid = self._rigid_rails
+        assert rigid is not None
+        return RailState(rigid.lateral + self.track_lateral[:, None] + self.elastic_rail_lateral,
+                         rigid.vertical + self.elastic_rail,
+                         rigid.lateral_velocity + self.elastic_rail_lateral_velocity,
+                         rigid.vertical_velocity + self.elastic_rail_velocity)
 
     def contact_forces(self, u, v, t, position, jacobian: bool = False, rail_jacobian: bool = False):
         """Generalised contact forces (n,) at (u, v, t); with ``jacobian`` also
         (∂Q/∂u, ∂Q/∂v) (n × n, block per wheelset) and the contact result; with
-        ``rail_jacobian`` also :class:`_RailDerivatives` (the flexible-track coupling)."""
+        ``rail_jacobian`` also :class:`_RailDerivatives` (the flexible-track coupling).
+        The derivatives are forward differences of one batched contact evaluation: the
+        state, then each wheelset DOF and rate (and each rail quantity) perturbed."""
         s = self.system
         speed = float(self.speed_of(t))
         rails = self.rail_state(t, position)
         q, qd = u[s.wheelset_dofs], v[s.wheelset_dofs]
-        rail = {name: getattr(rails, name) for name in RAIL_QUANTITIES}
+        rail = [getattr(rails, name) for name in RAIL_QUANTITIES]
         if jacobian:
-            batch = 1 + 2 * DOFS_PER_WHEELSET + (2 * len(RAIL_QUANTITIES) if rail_jacobian else 0)
-            q_b = np.repeat(q[None], batch, axis=0)
-            qd_b = np.repeat(qd[None], batch, axis=0)
-            for i in range(DOFS_PER_WHEELSET):
-                q_b[1 + i, :, i] += JACOBIAN_STEPS[i]
-                qd_b[1 + DOFS_PER_WHEELSET + i, :, i] += JACOBIAN_STEPS[DOFS_PER_WHEELSET + i]
-            if rail_jacobian:        # then per rail quantity: left, right
-                entry = 1 + 2 * DOFS_PER_WHEELSET
-                for name, step in zip(RAIL_QUANTITIES, RAIL_JACOBIAN_STEPS):
-                    rail[name] = np.repeat(np.broadcast_to(rail[name], q.shape[:1] + (2,))[None],
-                                           batch, axis=0)
-                    for side in range(2):
-                        rail[name][entry, :, side] += step
-                        entry += 1
+            steps = self._perturbations(rail_jacobian)
+            q_b, qd_b = q[None] + steps.q, qd[None] + steps.q_dot
+            if rail_jacobian:
+                rail = [value[None] + step for value, step in zip(rail, steps.rail)]
         else:
             q_b, qd_b = q[None], qd[None]
-        result = self.contact.evaluate(q_b, qd_b, speed, rail["lateral"], rail["vertical"],
-                                       rail["lateral_velocity"], rail["vertical_velocity"],
-                                       self.track_yaw, self.curvature)
+        vertical, vertical_velocity, lateral, lateral_velocity = rail
+        result = self.contact.evaluate(q_b, qd_b, speed, lateral, vertical, lateral_velocity,
+                                       vertical_velocity, self.track_yaw, self.curvature)
         forces = result.generalised_force
         generalised = np.zeros(s.size)
         np.add.at(generalised, s.wheelset_dofs, forces[0])
@@ -346,39 +349,80 @@ class NonlinearVehicleSimulation:
             return generalised, base, k_q, c_q
         return generalised, base, k_q, c_q, self._rail_derivatives(result, forces)
 
+    def _perturbations(self, rail: bool) -> _Perturbations:
+        """The batch's perturbations (built once per kind): entry 0 the state, then each
+        wheelset DOF (JACOBIAN_STEPS[:5]) and rate ([5:]) of every wheelset at once, then
+        (``rail``) each rail quantity of RAIL_QUANTITIES, left and right wheel."""
+        cached = self._perturbation_cache.get(rail)
+        if cached is not None:
+            return cached
+        n_ws, n_dof = self.system.wheelset_count, DOFS_PER_WHEELSET
+        batch = 1 + 2 * n_dof + (2 * len(RAIL_QUANTITIES) if rail else 0)
+        q, q_dot = np.zeros((batch, n_ws, n_dof)), np.zeros((batch, n_ws, n_dof))
+        for i in range(n_dof):
+            q[1 + i, :, i] = JACOBIAN_STEPS[i]
+            q_dot[1 + n_dof + i, :, i] = JACOBIAN_STEPS[n_dof + i]
+        quantities = []
+        entry = 1 + 2 * n_dof
+        for step in (RAIL_JACOBIAN_STEPS if rail else ()):
+            offset = np.zeros((batch, n_ws, 2))
+            for side in range(2):
+                offset[entry, :, side] = step
+                entry += 1
+            quantities.append(offset)
+        cached = _Perturbations(q, q_dot, quantities)
+        self._perturbation_cache[rail] = cached
+        return cached
+
     def _rail_derivatives(self, result, forces) -> _RailDerivatives:
         """Forward differences of the batched evaluation with rail perturbations."""
         s = self.system
         n_ws, n_dof = s.wheelset_count, DOFS_PER_WHEELSET
         first = 1 + 2 * n_dof
-        steps = np.concatenate([JACOBIAN_STEPS, np.repeat(RAIL_JACOBIAN_STEPS, 2)])
         wheels = 2 * n_ws
-        wheel = np.arange(wheels).reshape(n_ws, 2)
-        rail_force = np.asarray(result.rail_force)                       # (batch, n_ws, 2, 3)
-        d_gen = (forces[first:] - forces[0][None]) / steps[first - 1:, None, None]   # (8, n_ws, 5)
+        index = self._rail_index()
+        d_gen = (forces[first:] - forces[0][None]) / index.rail_steps[:, None, None]  # (8, n_ws, 5)
         out = {}
+        rail_force = np.asarray(result.rail_force)                       # (batch, n_ws, 2, 3)
         for component, axis in (("lateral", 1), ("vertical", 2)):
             load = rail_force[..., axis]                                  # (batch, n_ws, 2)
-            d_load = (load[1:] - load[0][None]) / steps[:, None, None]
+            d_load = (load[1:] - load[0][None]) / index.steps[:, None, None]
             load_u = np.zeros((wheels, s.size))
             load_v = np.zeros((wheels, s.size))
-            for i in range(n_dof):
-                load_u[wheel, s.wheelset_dofs[:, i, None]] = d_load[i]
-                load_v[wheel, s.wheelset_dofs[:, i, None]] = d_load[n_dof + i]
-            load_rail = {}
-            for q, name in enumerate(RAIL_QUANTITIES):
-                block = np.zeros((wheels, wheels))
-                for side in range(2):
-                    block[wheel, wheel[:, side, None]] = d_load[first - 1 + 2 * q + side]
-                load_rail[name] = block
+            # [wheel (w, side), dof (w, i)] = d_load[i, w, side]
+            load_u[index.wheel_rows, index.dof_cols] = np.transpose(d_load[:n_dof], (1, 2, 0))
+            load_v[index.wheel_rows, index.dof_cols] = np.transpose(d_load[n_dof:2 * n_dof], (1, 2, 0))
+            # [wheel (w, out), (quantity, wheel (w, side))] = d_load[first-1 + 2 quantity + side, w, out]
+            load_rail = np.zeros((wheels, len(RAIL_QUANTITIES) * wheels))
+            load_rail[index.block_rows, index.block_cols] = np.transpose(
+                d_load[first - 1:].reshape(len(RAIL_QUANTITIES), 2, n_ws, 2), (0, 2, 3, 1))
             out[component] = (load[0].ravel(), load_u, load_v, load_rail)
-        generalised_rail = {}
-        for q, name in enumerate(RAIL_QUANTITIES):
-            block = np.zeros((s.size, wheels))
-            for side in range(2):
-                block[s.wheelset_dofs, wheel[:, side, None]] = d_gen[2 * q + side]
-            generalised_rail[name] = block
+        # [dof (w, i), (quantity, wheel (w, side))] = d_gen[2 quantity + side, w, i]
+        generalised_rail = np.zeros((s.size, len(RAIL_QUANTITIES) * wheels))
+        generalised_rail[index.gen_rows, index.gen_cols] = np.transpose(
+            d_gen.reshape(len(RAIL_QUANTITIES), 2, n_ws, n_dof), (0, 2, 3, 1))
         return _RailDerivatives(out["lateral"], out["vertical"], generalised_rail)
+
+    def _rail_index(self) -> _RailIndex:
+        """Scatter indices of :meth:`_rail_derivatives` (built once)."""
+        if self._rail_index_cache is not None:
+            return self._rail_index_cache
+        s = self.system
+        n_ws, n_dof, n_q = s.wheelset_count, DOFS_PER_WHEELSET, len(RAIL_QUANTITIES)
+        wheels = 2 * n_ws
+        wheel = np.arange(wheels).reshape(n_ws, 2)
+        w, side, i = np.meshgrid(np.arange(n_ws), np.arange(2), np.arange(n_dof), indexing="ij")
+        wheel_rows, dof_cols = wheel[w, side], s.wheelset_dofs[w, i]          # (n_ws, 2, 5)
+        qq, w, out, side = np.meshgrid(np.arange(n_q), np.arange(n_ws), np.arange(2), np.arange(2),
+                                       indexing="ij")                         # (n_q, n_ws, 2, 2)
+        block_rows, block_cols = wheel[w, out], qq * wheels + wheel[w, side]
+        qq, w, i, side = np.meshgrid(np.arange(n_q), np.arange(n_ws), np.arange(n_dof), np.arange(2),
+                                     indexing="ij")                           # (n_q, n_ws, 5, 2)
+        gen_rows, gen_cols = s.wheelset_dofs[w, i], qq * wheels + wheel[w, side]
+        steps = np.concatenate([JACOBIAN_STEPS, np.repeat(RAIL_JACOBIAN_STEPS, 2)])
+        self._rail_index_cache = _RailIndex(steps, steps[2 * n_dof:], wheel_rows, dof_cols,
+                                            block_rows, block_cols, gen_rows, gen_cols)
+        return self._rail_index_cache
 
     # --- start ------------------------------------------------------------------------
 
@@ -557,9 +601,9 @@ class NonlinearVehicleSimulation:
         P_y, P_z = track.maps()
         n, p = s.size, P_z.shape[0]
         f = np.array(self.track_forces if self.track_forces.size == p else np.zeros(p), dtype=float)
-        # ∂(rail motion at the wheels)/∂f per quantity
-        of_f = {"vertical": P_z.T @ track.compliance, "vertical_velocity": P_z.T @ track.rate_compliance,
-                "lateral": P_y.T @ track.compliance, "lateral_velocity": P_y.T @ track.rate_compliance}
+        # ∂(rail motion at the wheels)/∂f, the quantities of RAIL_QUANTITIES stacked
+        of_f = np.vstack([P_z.T @ track.compliance, P_z.T @ track.rate_compliance,
+                          P_y.T @ track.compliance, P_y.T @ track.rate_compliance])
         dynamic = c1 * s.mass + c2 * s.damping + s.stiffness
         residual = np.zeros(n + p)
         error = math.inf
@@ -589,10 +633,9 @@ class NonlinearVehicleSimulation:
                 continue
             update = solve_bordered(
                 k_q + c2 * c_q - dynamic,
-                sum(rail.generalised_rail[name] @ of_f[name] for name in RAIL_QUANTITIES),
+                rail.generalised_rail @ of_f,
                 -(P_z @ (vertical[1] + c2 * vertical[2]) + P_y @ (lateral[1] + c2 * lateral[2])),
-                np.eye(p) - sum((P_z @ vertical[3][name] + P_y @ lateral[3][name]) @ of_f[name]
-                                for name in RAIL_QUANTITIES),
+                np.eye(p) - (P_z @ vertical[3] + P_y @ lateral[3]) @ of_f,
                 -residual, self.vehicle_blocks)
             accepted, fraction = (u1, f, update, error), 1.0
             u1 = u1 + update[:n]
@@ -684,27 +727,54 @@ def solve_bordered(a, b, c, d, rhs, blocks: list[np.ndarray]) -> np.ndarray:
     points, not of the whole train (8 cars: 304 + 128 unknowns)."""
     n = a.shape[0]
     r_u, r_p = rhs[:n], rhs[n:]
-    inverse_b = np.empty_like(b)
-    inverse_r = np.empty(n)
-    for dofs in blocks:
-        block = scipy.linalg.solve(a[np.ix_(dofs, dofs)], np.column_stack([b[dofs], r_u[dofs]]),
-                                   check_finite=False)
-        inverse_b[dofs] = block[:, :-1]
-        inverse_r[dofs] = block[:, -1]
-    x_p = scipy.linalg.solve(d - c @ inverse_b, r_p - c @ inverse_r, check_finite=False)
+    if len(blocks) == 1 and blocks[0].size == n:     # one car: no gather and scatter
+        block = np.linalg.solve(a, np.column_stack([b, r_u]))
+        inverse_b, inverse_r = block[:, :-1], block[:, -1]
+    else:
+        inverse_b = np.empty_like(b)
+        inverse_r = np.empty(n)
+        for dofs in blocks:
+            block = np.linalg.solve(a[np.ix_(dofs, dofs)], np.column_stack([b[dofs], r_u[dofs]]))
+            inverse_b[dofs] = block[:, :-1]
+            inverse_r[dofs] = block[:, -1]
+    x_p = np.linalg.solve(d - c @ inverse_b, r_p - c @ inverse_r)
     return np.concatenate([inverse_r - inverse_b @ x_p, x_p])
 
 
 @dataclass
 class _RailDerivatives:
     """Each wheel's lateral and vertical force on its rail with their derivatives:
-    ``lateral``/``vertical`` = (force (2 n_ws,), ∂/∂u (2 n_ws × n), ∂/∂u̇, {rail quantity:
-    ∂/∂(that quantity at the wheels) (2 n_ws × 2 n_ws, a 2 × 2 block per wheelset)}), and
-    ``generalised_rail`` {rail quantity: ∂(generalised forces)/∂(it) (n × 2 n_ws)}."""
+    ``lateral``/``vertical`` = (force (2 n_ws,), ∂/∂u (2 n_ws × n), ∂/∂u̇, ∂/∂(the rail
+    quantities at the wheels) (2 n_ws × 4·2 n_ws: the quantities of RAIL_QUANTITIES side by
+    side, a 2 × 2 block per wheelset in each)), and ``generalised_rail`` ∂(generalised
+    forces)/∂(the rail quantities) (n × 4·2 n_ws, the same columns)."""
 
     lateral: tuple
     vertical: tuple
-    generalised_rail: dict
+    generalised_rail: np.ndarray
+
+
+@dataclass
+class _Perturbations:
+    """Offsets of a batched contact evaluation (:meth:`NonlinearVehicleSimulation._perturbations`)."""
+
+    q: np.ndarray                 # (batch, n_ws, 5)
+    q_dot: np.ndarray             # (batch, n_ws, 5)
+    rail: list                    # per rail quantity (batch, n_ws, 2)
+
+
+@dataclass
+class _RailIndex:
+    """Steps and scatter indices of :meth:`NonlinearVehicleSimulation._rail_derivatives`."""
+
+    steps: np.ndarray             # every perturbation's step (10 + 8)
+    rail_steps: np.ndarray        # the rail perturbations' (8)
+    wheel_rows: np.ndarray
+    dof_cols: np.ndarray
+    block_rows: np.ndarray
+    block_cols: np.ndarray
+    gen_rows: np.ndarray
+    gen_cols: np.ndarray
 
 
 def _first(result: WheelsetContactResult) -> WheelsetContactResult:

@@ -186,10 +186,10 @@ class Monolithic3D:
                 break
             # J = [[J_vv, H N], [Nᵀ L, Nᵀ G N − D_t]]; J Δ = −R
             j_vv = k_q + c2 * c_q - dynamic_v
-            H = sum(rail.generalised_rail[name] @ (P[name].T * rate[name]) for name in RAIL_QUANTITIES)
+            of_rails = np.vstack([P[name].T * rate[name] for name in RAIL_QUANTITIES])
+            H = rail.generalised_rail @ of_rails
             L = self.P_z @ (vertical[1] + c2 * vertical[2]) + self.P_y @ (lateral[1] + c2 * lateral[2])
-            G = sum((self.P_z @ vertical[3][name] + self.P_y @ lateral[3][name]) @ (P[name].T * rate[name])
-                    for name in RAIL_QUANTITIES)
+            G = (self.P_z @ vertical[3] + self.P_y @ lateral[3]) @ of_rails
             d_inv_r = solve(r_t)
             small = np.block([[j_vv, H], [W @ L, W @ G - np.eye(p)]])
             x = np.linalg.solve(small, np.concatenate([-r_v, -(N @ d_inv_r)]))
