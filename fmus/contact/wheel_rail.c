@@ -130,25 +130,50 @@ static double ellipse_shape(const wheel_rail_t *c, double ratio)
 
 typedef struct {
     double c_h, a_sum, b_sum;       /* C_H, curvature sums A (rolling), B (lateral) */
+    double g, k, e;                 /* ellipse b/a <= 1 and K(m), E(m) at m = 1 - g^2 */
 } hertz_t;
 
-/* Curvature sums and C_H of a contact (WheelsetRailContact._hertz); 1 if outside the
-   Hertz solver's range. */
-static int hertz_of(const wheel_rail_t *c, double angle, double radius, double wheel_curv,
-                    double rail_curv, hertz_t *h)
+/* The ellipse shape depends on the curvature sums alone, which change only with the
+   lateral shift: the perturbations of a batch that keep the shift reuse it (the same
+   numbers as computing it again). */
+typedef struct { double a_sum, b_sum, g, k, e; } shape_memo_t;
+#define MEMO_SLOTS 512
+
+/* g, K, E of the Hertz ellipse for the sums in h (remembered in memo when given);
+   1 outside the solver's range. */
+static int ellipse_of(const wheel_rail_t *c, hertz_t *h, shape_memo_t *memo)
 {
-    h->a_sum = 0.5 * cos(angle) / radius;
-    double b = 0.5 * (wheel_curv + rail_curv);
-    h->b_sum = isfinite(b) ? (b > c->min_curvature_sum ? b : c->min_curvature_sum) : 1e6;
-    if (c->fixed_hertz > 0.0) { h->c_h = c->fixed_hertz; return 0; }
-    if (!(h->a_sum > 0.0) || !(h->b_sum > 0.0)) return 1;
+    if (memo && memo->a_sum == h->a_sum && memo->b_sum == h->b_sum) {
+        h->g = memo->g; h->k = memo->k; h->e = memo->e;
+        return 0;
+    }
     double big = h->a_sum > h->b_sum ? h->a_sum : h->b_sum;
     double small = h->a_sum > h->b_sum ? h->b_sum : h->a_sum;
     double g = ellipse_shape(c, big / small);
     if (g < 0.0) return 1;
-    double k, e;
-    elliptic_ke(1.0 - g * g, &k, &e);
-    h->c_h = (2.0 * M_PI * c->modulus / 3.0) * sqrt(e) / (g * sqrt(h->a_sum + h->b_sum) * pow(k, 1.5));
+    h->g = g;
+    elliptic_ke(1.0 - g * g, &h->k, &h->e);
+    if (memo) {
+        memo->a_sum = h->a_sum; memo->b_sum = h->b_sum;
+        memo->g = h->g; memo->k = h->k; memo->e = h->e;
+    }
+    return 0;
+}
+
+/* Curvature sums and C_H of a contact (WheelsetRailContact._hertz); 1 if outside the
+   Hertz solver's range. */
+static int hertz_of(const wheel_rail_t *c, double angle, double radius, double wheel_curv,
+                    double rail_curv, hertz_t *h, shape_memo_t *memo)
+{
+    h->a_sum = 0.5 * cos(angle) / radius;
+    double b = 0.5 * (wheel_curv + rail_curv);
+    h->b_sum = isfinite(b) ? (b > c->min_curvature_sum ? b : c->min_curvature_sum) : 1e6;
+    if (!(h->a_sum > 0.0) || !(h->b_sum > 0.0)) return 1;
+    if (c->creep_mode != CREEP_FIXED || !(c->fixed_hertz > 0.0))
+        if (ellipse_of(c, h, memo)) return 1;
+    if (c->fixed_hertz > 0.0) { h->c_h = c->fixed_hertz; return 0; }
+    h->c_h = (2.0 * M_PI * c->modulus / 3.0) * sqrt(h->e)
+             / (h->g * sqrt(h->a_sum + h->b_sum) * pow(h->k, 1.5));
     return 0;
 }
 
@@ -167,12 +192,7 @@ static int tangential(const wheel_rail_t *c, double normal, const hertz_t *h, do
         return 0;
     }
     /* Hertz ellipse for N (hertz_ellipse): major = (3 N E(e) / (2 pi g^2 (A+B) E*))^(1/3) */
-    double big = h->a_sum > h->b_sum ? h->a_sum : h->b_sum;
-    double small = h->a_sum > h->b_sum ? h->b_sum : h->a_sum;
-    double g = ellipse_shape(c, big / small);
-    if (g < 0.0) return 1;
-    double k, e;
-    elliptic_ke(1.0 - g * g, &k, &e);
+    const double g = h->g, e = h->e;
     double positive = normal > 0.0 ? normal : 0.0;
     double major = cbrt(3.0 * positive * e / (2.0 * M_PI * g * g * (h->a_sum + h->b_sum) * c->modulus));
     double minor = g * major;
@@ -306,6 +326,8 @@ EXPORT int rcs_wheelset_contact(const wheel_rail_t *c, int count, int wheelsets,
                                 double *creepage, double *creep_force)
 {
     const double sides[2] = {-1.0, 1.0};
+    shape_memo_t memo[MEMO_SLOTS];      /* per (wheelset, wheel, contact) */
+    for (int i = 0; i < MEMO_SLOTS; ++i) memo[i].a_sum = NAN;
     for (int w = 0; w < count; ++w) {
         const double *qw = q + 5 * w, *vw = q_dot + 5 * w;
         const double *rl = rail_lateral + 2 * w, *rz = rail_vertical + 2 * w;
@@ -336,8 +358,10 @@ EXPORT int rcs_wheelset_contact(const wheel_rail_t *c, int count, int wheelsets,
             double lift = (qw[1] - AT(VERTICAL_POSITION)) - mean_rail_z;
             double tilt = qw[2] - track_roll - AT(ROLL_ANGLE);
             hertz_t h;
+            const int slot = 2 * (2 * (w % wheelsets) + k);
             if (hertz_of(c, angle, radius, AT(WHEEL(WHEEL_CURVATURE, k)),
-                         AT(WHEEL(RAIL_CURVATURE, k)), &h)) return 1;
+                         AT(WHEEL(RAIL_CURVATURE, k)), &h,
+                         slot < MEMO_SLOTS ? memo + slot : NULL)) return 1;
             contact_out_t primary;
             if (one_contact(c, s, lift + lateral * tilt, lateral, radius, angle, &h, &mo, &primary))
                 return 1;
@@ -357,7 +381,8 @@ EXPORT int rcs_wheelset_contact(const wheel_rail_t *c, int count, int wheelsets,
                         double radius2 = AT(WHEEL(SECONDARY_ROLLING_RADIUS, k));
                         hertz_t h2;
                         if (hertz_of(c, angle2, radius2, AT(WHEEL(SECONDARY_WHEEL_CURVATURE, k)),
-                                     AT(WHEEL(SECONDARY_RAIL_CURVATURE, k)), &h2)) return 1;
+                                     AT(WHEEL(SECONDARY_RAIL_CURVATURE, k)), &h2,
+                                     slot + 1 < MEMO_SLOTS ? memo + slot + 1 : NULL)) return 1;
                         contact_out_t fl;
                         if (one_contact(c, s, second, lateral2, radius2, angle2, &h2, &mo, &fl))
                             return 1;
