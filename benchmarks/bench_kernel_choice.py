@@ -301,12 +301,13 @@ def main(argv=None) -> None:
         timeit(lambda: lib.rcs_newmark_free(struct, null), args.calls, args.rounds))
     rhs = integ.rhs.copy()
     buffer, work = rhs.copy(), np.empty(n)
-    p_U, p_perm = kernel.double_pointer(f.columns), kernel.int_pointer(f.perm)
+    p_U, p_start = kernel.double_pointer(f.profile), kernel.int64_pointer(f.start)
+    p_perm = kernel.int_pointer(f.perm)
     p_buf, p_work = kernel.double_pointer(buffer), kernel.double_pointer(work)
 
     def c_solve():
         buffer[...] = rhs
-        lib.rcs_band_solve(n, f.bandwidth, p_U, kernel.double_pointer(f.inverse_diagonal), p_perm, 1, p_buf, p_work)
+        lib.rcs_band_solve(n, p_U, p_start, kernel.double_pointer(f.inverse_diagonal), p_perm, 1, p_buf, p_work)
     c_solve()
     solution = buffer.copy()
     print(f"  (check: C solve of the step's rhs equals u_free: {np.max(np.abs(solution - reference)):.1e})")

@@ -56,7 +56,7 @@ class NewmarkBeta:
 
     def __init__(self, mass, damping, stiffness, time_step: float,
                  beta: float = 0.25, gamma: float = 0.5, use_kernel: bool | None = None):
-        from .kernel import BandedFactor, NewmarkStruct, double_pointer, int_pointer, library
+        from .kernel import BandedFactor, NewmarkStruct, double_pointer, int64_pointer, int_pointer, library
 
         self.time_step = check_positive("time_step", time_step)
         if not (0.0 < beta <= 0.5 and 0.0 < gamma <= 1.0):
@@ -102,7 +102,7 @@ class NewmarkBeta:
                 double_pointer(self._u), double_pointer(self._v), double_pointer(self._a),
                 int_pointer(m_ptr), int_pointer(m_idx), double_pointer(m_val),
                 int_pointer(c_ptr), int_pointer(c_idx), double_pointer(c_val),
-                self.banded.bandwidth, double_pointer(self.banded.columns),
+                double_pointer(self.banded.profile), int64_pointer(self.banded.start),
                 double_pointer(self.banded.inverse_diagonal),
                 int_pointer(self.banded.perm), double_pointer(self.a_offset),
                 double_pointer(self.v_offset), double_pointer(self.rhs),

@@ -24,6 +24,7 @@ from scipy.sparse.csgraph import reverse_cuthill_mckee
 
 _DOUBLE_P = ctypes.POINTER(ctypes.c_double)
 _INT_P = ctypes.POINTER(ctypes.c_int)
+_INT64_P = ctypes.POINTER(ctypes.c_int64)
 
 
 class NewmarkStruct(ctypes.Structure):
@@ -34,7 +35,7 @@ class NewmarkStruct(ctypes.Structure):
                 ("u", _DOUBLE_P), ("v", _DOUBLE_P), ("a", _DOUBLE_P),
                 ("m_ptr", _INT_P), ("m_idx", _INT_P), ("m_val", _DOUBLE_P),
                 ("c_ptr", _INT_P), ("c_idx", _INT_P), ("c_val", _DOUBLE_P),
-                ("kd", ctypes.c_int), ("factor", _DOUBLE_P), ("inv_diag", _DOUBLE_P),
+                ("factor", _DOUBLE_P), ("start", _INT64_P), ("inv_diag", _DOUBLE_P),
                 ("perm", _INT_P),
                 ("a_off", _DOUBLE_P), ("v_off", _DOUBLE_P),
                 ("rhs", _DOUBLE_P), ("u_free", _DOUBLE_P), ("work", _DOUBLE_P)]
@@ -70,7 +71,7 @@ def library() -> ctypes.CDLL | None:
         lib.rcs_forced_step.argtypes = [ctypes.POINTER(NewmarkStruct), ctypes.POINTER(ContactStruct),
                                         _DOUBLE_P]
         lib.rcs_forced_step.restype = ctypes.c_int
-        lib.rcs_band_solve.argtypes = [ctypes.c_int, ctypes.c_int, _DOUBLE_P, _DOUBLE_P, _INT_P,
+        lib.rcs_band_solve.argtypes = [ctypes.c_int, _DOUBLE_P, _INT64_P, _DOUBLE_P, _INT_P,
                                        ctypes.c_int, _DOUBLE_P, _DOUBLE_P]
         lib.rcs_band_solve.restype = None
         lib.rcs_hermite_rows.argtypes = [ctypes.c_int, _DOUBLE_P, ctypes.c_double, ctypes.c_double,
@@ -104,6 +105,12 @@ def int_pointer(array: np.ndarray | None):
     return array.ctypes.data_as(_INT_P)
 
 
+def int64_pointer(array: np.ndarray):
+    """Address of a C-contiguous int64 array."""
+    assert array.dtype == np.int64 and array.flags.c_contiguous
+    return array.ctypes.data_as(_INT64_P)
+
+
 class BandedFactor:
     """K = Pᵀ Uᵀ U P: Cholesky factor of a symmetric positive definite sparse matrix in
     banded storage after a reverse Cuthill–McKee permutation (LAPACK ``dpbtrf`` through
@@ -131,11 +138,29 @@ class BandedFactor:
         identity = bool(np.all(perm == np.arange(n)))
         self.perm = None if identity else perm.astype(np.int32)
         self._perm64 = None if identity else perm
-        # column storage for the kernel: factor[j*(kd+1) + kd + i - j] = U(i, j)
-        self.columns = np.ascontiguousarray(self._upper.T)
+        # profile storage for the kernel (kernels.c): column j from its first nonzero above
+        # the diagonal down, U(j - h_j, j) .. U(j - 1, j), at profile[start[j]:start[j+1]].
+        # Cholesky fills nothing above a column's first nonzero, so the zeros of the band
+        # above it (half the band on the slab track) are left out of both passes.
+        above = self._upper[:kd]                        # above[kd + i - j, j] = U(i, j)
+        first = np.full(n, kd)                          # kd: no entry above the diagonal
+        if kd:
+            nonzero = above != 0.0
+            some = nonzero.any(axis=0)
+            first[some] = nonzero.argmax(axis=0)[some]
+        first = np.maximum(first, kd - np.arange(n))    # rows i < 0 of the first columns
+        self.start = np.zeros(n + 1, dtype=np.int64)
+        np.cumsum(kd - first, out=self.start[1:])
+        inside = np.arange(kd)[None, :] >= first[:, None]
+        self.profile = np.ascontiguousarray(above.T[inside])
         self.inverse_diagonal = 1.0 / self._upper[kd]
         self._work = np.empty(n)
         self._block_work: np.ndarray | None = None
+
+    @property
+    def columns(self) -> np.ndarray:
+        """The band by columns, (n, kd + 1): columns[j, kd + i - j] = U(i, j)."""
+        return np.ascontiguousarray(self._upper.T)
 
     def solve(self, rhs) -> np.ndarray:
         """K⁻¹ rhs for a vector (n,) or a matrix (n, m) of right-hand sides."""
@@ -147,7 +172,7 @@ class BandedFactor:
             if count > 1 and self._block_work is None:      # blocks of BAND_BLOCK = 8
                 self._block_work = np.empty(8 * self.size)
             work = self._work if count == 1 else self._block_work
-            lib.rcs_band_solve(self.size, self.bandwidth, double_pointer(self.columns),
+            lib.rcs_band_solve(self.size, double_pointer(self.profile), int64_pointer(self.start),
                                double_pointer(self.inverse_diagonal), int_pointer(self.perm),
                                count, double_pointer(out), double_pointer(work))
             return out.T if b.ndim == 2 else out

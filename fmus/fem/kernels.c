@@ -7,7 +7,7 @@
  *
  * Newmark-beta (Newmark 1959; Bathe, Finite Element Procedures, Table 9.3) with constant
  * M, C, K and K_eff = K + c_mass M + c_damp C factorised once (banded Cholesky after a
- * bandwidth-reducing permutation, LAPACK dpbtrf storage):
+ * bandwidth-reducing permutation, LAPACK dpbtrf, kept in profile storage):
  *   a_off = -c_mass u - v/(beta h) - (1/(2 beta) - 1) a
  *   v_off = -c_damp u + (1 - gamma/beta) v + h (1 - gamma/(2 beta)) a
  *   K_eff u_{n+1} = f_{n+1} - M a_off - C v_off
@@ -23,11 +23,13 @@
  */
 #include <math.h>
 #include <stddef.h>
+#include <stdint.h>
 #include <string.h>
 
 /* The banded solve streams the whole factor per right-hand side; with gcc on x86-64 Linux
    it is built twice, for AVX2+FMA and the baseline, and the loader picks the one the
-   processor runs (1.1 vs 1.7 ms for n = 12 k, kd = 169; benchmarks/README.md). */
+   processor runs (benchmarks/README.md).  Not for the CSR products: bound by memory
+   either way, and a clone does not inline a helper built for the baseline. */
 #if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__)
 #define HOT_LOOP __attribute__((target_clones("arch=haswell", "default")))
 #else
@@ -72,8 +74,8 @@ typedef struct {
     const double *m_val;
     const int *c_ptr, *c_idx;    /* C (CSR) */
     const double *c_val;
-    int kd;                      /* semi-bandwidth of the permuted K_eff */
-    const double *factor;        /* U of K_eff = U^T U, column-wise: factor[j*(kd+1) + kd + i - j] */
+    const double *factor;        /* U of K_eff = U^T U (permuted), profile storage (below) */
+    const int64_t *start;        /* n + 1 column offsets into factor */
     const double *inv_diag;      /* 1 / U(j, j) */
     const int *perm;             /* permuted index -> original index (NULL: identity) */
     double *a_off, *v_off;       /* offsets of the current step (n) */
@@ -107,58 +109,55 @@ typedef struct {
 
 /* ------------------------------------------------------------------ linear algebra */
 
-/* y = A x for a CSR matrix A (n rows). */
-static void csr_matvec(int n, const int *ptr, const int *idx, const double *val,
-                       const double *x, double *y)
-{
-    for (int i = 0; i < n; ++i) {
-        double s = 0.0;
-        for (int q = ptr[i]; q < ptr[i + 1]; ++q)
-            s += val[q] * x[idx[q]];
-        y[i] = s;
-    }
-}
+/* Storage of the Cholesky factor U (K' = U^T U, K' the permuted K_eff): profile (skyline)
+   by columns.  Column j holds its entries above the diagonal from the first nonzero down,
+   U(j - h_j, j) .. U(j - 1, j), at factor[start[j]] .. factor[start[j + 1] - 1]
+   (h_j = start[j + 1] - start[j]); the diagonal is kept as its reciprocal inv[j] (no
+   division on the dependency chain).  Cholesky fills nothing above the first nonzero of a
+   column (the envelope), so this holds all of U: on the slab track (n = 12 k, kd = 169
+   after RCM) half of the LAPACK band, whose zeros both passes would otherwise stream. */
 
-/* Solve U^T U x = b in place (x holds b on entry); U upper banded, column storage, inv the
-   reciprocal of its diagonal (no division on the dependency chain).  Forward pass as dot
-   products over the contiguous column j of U; backward pass column by column (axpy). */
-HOT_LOOP static void band_cholesky_solve_inplace(int n, int kd, const double *U, const double *inv,
-                                        double *x)
+/* Solve U^T U x = b in place (x holds b on entry).  Each pass streams the factor once,
+   contiguously: the forward pass as dot products over column j (a row of U^T), forward
+   through memory; the backward pass column by column (axpy), backward through memory, so
+   that it starts on the columns the forward pass left in the cache. */
+HOT_LOOP static void band_cholesky_solve_inplace(int n, const double *U, const int64_t *start,
+                                                 const double *inv, double *x)
 {
-    const int w = kd + 1;
     for (int j = 0; j < n; ++j) {                 /* U^T y = b */
-        const double *col = U + (size_t)j * w;   /* col[kd + i - j] = U(i, j) */
-        int i0 = j - kd < 0 ? 0 : j - kd;
-        const double *c = col + kd - j;           /* c[i] = U(i, j) */
+        const int h = (int)(start[j + 1] - start[j]);
+        const double *c = U + start[j];           /* c[t] = U(j - h + t, j) */
+        const double *xs = x + (j - h);
         /* eight partial sums: the dot product is latency-bound with fewer (a wide band,
            kd ~ 170 on the slab track, ran at a quarter of LAPACK's dtbsv with two) */
         double s[8] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
-        int i = i0;
-        for (; i + 7 < j; i += 8)
-            for (int q = 0; q < 8; ++q) s[q] += c[i + q] * x[i + q];
-        for (; i < j; ++i) s[0] += c[i] * x[i];
+        int t = 0;
+        for (; t + 7 < h; t += 8)
+            for (int q = 0; q < 8; ++q) s[q] += c[t + q] * xs[t + q];
+        for (; t < h; ++t) s[0] += c[t] * xs[t];
         x[j] = (x[j] - (((s[0] + s[1]) + (s[2] + s[3])) + ((s[4] + s[5]) + (s[6] + s[7])))) * inv[j];
     }
     for (int j = n - 1; j >= 0; --j) {            /* U x = y */
-        const double *col = U + (size_t)j * w;
-        double xj = x[j] * inv[j];
+        const int h = (int)(start[j + 1] - start[j]);
+        const double *c = U + start[j];
+        double *xs = x + (j - h);
+        const double xj = x[j] * inv[j];
         x[j] = xj;
-        int i0 = j - kd < 0 ? 0 : j - kd;
-        for (int i = i0; i < j; ++i) x[i] -= col[kd + i - j] * xj;
+        for (int t = 0; t < h; ++t) xs[t] -= c[t] * xj;
     }
 }
 
 /* x = K_eff^-1 b with the permutation: K' = K[perm][:, perm], K' x[perm] = b[perm]. */
-static void permuted_solve(int n, int kd, const double *U, const double *inv, const int *perm,
-                           const double *b, double *x, double *work)
+static void permuted_solve(int n, const double *U, const int64_t *start, const double *inv,
+                           const int *perm, const double *b, double *x, double *work)
 {
     if (perm == NULL) {
         if (x != b) memcpy(x, b, sizeof(double) * (size_t)n);
-        band_cholesky_solve_inplace(n, kd, U, inv, x);
+        band_cholesky_solve_inplace(n, U, start, inv, x);
         return;
     }
     for (int i = 0; i < n; ++i) work[i] = b[perm[i]];
-    band_cholesky_solve_inplace(n, kd, U, inv, work);
+    band_cholesky_solve_inplace(n, U, start, inv, work);
     for (int i = 0; i < n; ++i) x[perm[i]] = work[i];
 }
 
@@ -166,42 +165,43 @@ static void permuted_solve(int n, int kd, const double *U, const double *inv, co
    streamed once per block instead of once per right-hand side (the solve is bound by
    reading the factor: 71 MB for the 8-car slab track's window). */
 #define BAND_BLOCK 8
-HOT_LOOP static void band_cholesky_solve_block(int n, int kd, const double *U, const double *inv,
-                                               int B, double *W)
+HOT_LOOP static void band_cholesky_solve_block(int n, const double *U, const int64_t *start,
+                                               const double *inv, int B, double *W)
 {
-    const int w = kd + 1;
     for (int j = 0; j < n; ++j) {                 /* U^T y = b */
-        const double *c = U + (size_t)j * w + kd - j;   /* c[i] = U(i, j) */
-        int i0 = j - kd < 0 ? 0 : j - kd;
+        const int h = (int)(start[j + 1] - start[j]);
+        const double *c = U + start[j];           /* c[t] = U(j - h + t, j) */
+        const double *xs = W + (size_t)(j - h) * B;
         double s[BAND_BLOCK] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
-        for (int i = i0; i < j; ++i) {
-            const double u = c[i];
-            const double *x = W + (size_t)i * B;
+        for (int t = 0; t < h; ++t) {
+            const double u = c[t];
+            const double *x = xs + (size_t)t * B;
             for (int q = 0; q < B; ++q) s[q] += u * x[q];
         }
         double *xj = W + (size_t)j * B;
         for (int q = 0; q < B; ++q) xj[q] = (xj[q] - s[q]) * inv[j];
     }
     for (int j = n - 1; j >= 0; --j) {            /* U x = y */
-        const double *c = U + (size_t)j * w + kd - j;
-        int i0 = j - kd < 0 ? 0 : j - kd;
+        const int h = (int)(start[j + 1] - start[j]);
+        const double *c = U + start[j];
+        double *xs = W + (size_t)(j - h) * B;
         double *xj = W + (size_t)j * B;
         for (int q = 0; q < B; ++q) xj[q] *= inv[j];
-        for (int i = i0; i < j; ++i) {
-            const double u = c[i];
-            double *x = W + (size_t)i * B;
+        for (int t = 0; t < h; ++t) {
+            const double u = c[t];
+            double *x = xs + (size_t)t * B;
             for (int q = 0; q < B; ++q) x[q] -= u * xj[q];
         }
     }
 }
 
-static void band_solve(int n, int kd, const double *U, const double *inv, const int *perm,
-                       int count, double *rhs, double *work)
+static void band_solve(int n, const double *U, const int64_t *start, const double *inv,
+                       const int *perm, int count, double *rhs, double *work)
 {
     /* count right-hand sides stored one after another (rhs[c*n + i]), solved in place;
        one at a time needs work[n], more need work[BAND_BLOCK * n] */
     if (count == 1) {
-        permuted_solve(n, kd, U, inv, perm, rhs, rhs, work);
+        permuted_solve(n, U, start, inv, perm, rhs, rhs, work);
         return;
     }
     for (int c0 = 0; c0 < count; c0 += BAND_BLOCK) {
@@ -210,7 +210,7 @@ static void band_solve(int n, int kd, const double *U, const double *inv, const 
             const double *b = rhs + (size_t)(c0 + q) * n;
             for (int i = 0; i < n; ++i) work[(size_t)i * B + q] = b[perm ? perm[i] : i];
         }
-        band_cholesky_solve_block(n, kd, U, inv, B, work);
+        band_cholesky_solve_block(n, U, start, inv, B, work);
         for (int q = 0; q < B; ++q) {
             double *x = rhs + (size_t)(c0 + q) * n;
             for (int i = 0; i < n; ++i) x[perm ? perm[i] : i] = work[(size_t)i * B + q];
@@ -251,6 +251,33 @@ static int dense_solve(int k, double *A, double *b)
 
 /* ------------------------------------------------------------------ Newmark */
 
+/* Row i of a CSR matrix times x, with four partial sums (M has 12-54 entries per row on
+   the slab track; one sum waits on the latency of its additions). */
+static inline double csr_row_dot(const int *ptr, const int *idx, const double *val, int i,
+                                 const double *x)
+{
+    double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
+    int q = ptr[i];
+    const int end = ptr[i + 1];
+    for (; q + 3 < end; q += 4) {
+        s0 += val[q] * x[idx[q]];
+        s1 += val[q + 1] * x[idx[q + 1]];
+        s2 += val[q + 2] * x[idx[q + 2]];
+        s3 += val[q + 3] * x[idx[q + 3]];
+    }
+    for (; q < end; ++q) s0 += val[q] * x[idx[q]];
+    return (s0 + s1) + (s2 + s3);
+}
+
+/* rhs = f - M a_off - C v_off in one pass over the rows of M and C. */
+static void newmark_rhs(newmark_t *s, const double *force)
+{
+    for (int i = 0; i < s->n; ++i)
+        s->rhs[i] = (force ? force[i] : 0.0)
+                    - csr_row_dot(s->m_ptr, s->m_idx, s->m_val, i, s->a_off)
+                    - csr_row_dot(s->c_ptr, s->c_idx, s->c_val, i, s->v_off);
+}
+
 /* Offsets of the current state and the force-free solution for the force f at t_{n+1}:
    rhs = f - M a_off - C v_off, u_free = K_eff^-1 rhs. */
 static void newmark_free(newmark_t *s, const double *force)
@@ -261,11 +288,8 @@ static void newmark_free(newmark_t *s, const double *force)
         s->a_off[i] = -s->c_mass * u - s->off_v * v - s->off_a * a;
         s->v_off[i] = -s->c_damp * u + s->vel_v * v + s->vel_a * a;
     }
-    csr_matvec(n, s->m_ptr, s->m_idx, s->m_val, s->a_off, s->rhs);
-    csr_matvec(n, s->c_ptr, s->c_idx, s->c_val, s->v_off, s->work);
-    for (int i = 0; i < n; ++i)
-        s->rhs[i] = (force ? force[i] : 0.0) - s->rhs[i] - s->work[i];
-    permuted_solve(n, s->kd, s->factor, s->inv_diag, s->perm, s->rhs, s->u_free, s->work);
+    newmark_rhs(s, force);
+    permuted_solve(n, s->factor, s->start, s->inv_diag, s->perm, s->rhs, s->u_free, s->work);
 }
 
 /* Advance the state to u_next (v, a from the offsets of rcs_newmark_free). */
@@ -281,20 +305,65 @@ static void newmark_complete(newmark_t *s, const double *u_next)
 }
 
 /* u = u_free - sum_j coeff_j col_j over the columns of the coupling DOFs:
-   u_free - Z Q with (Z Q) = sum_k sum_p w_kp Q_k col(dof_kp). */
-static void correct_with_columns(const newmark_t *s, const contact_t *c, const double *Q,
-                                 double *u)
+   u_free - Z Q with (Z Q) = sum_k sum_p w_kp Q_k col(dof_kp).
+   Rows that share a DOF (a wheel's lateral and vertical point on the same rail element)
+   share its column: the coefficients are summed per column first (a small hash on the
+   cache slot), then u is updated four columns per pass, so that each column and u are
+   streamed once per four columns (the slab track's forced step: 1.0 -> 0.4 ms). */
+#define MERGE_MAX 4096          /* coupling entries k*p merged; more: one column at a time */
+#define MERGE_HASH 8192         /* power of two > MERGE_MAX */
+HOT_LOOP static void correct_with_columns(const newmark_t *s, const contact_t *c, const double *Q,
+                                          double *u)
 {
-    const int n = s->n;
+    const int n = s->n, kp = c->k * c->p;
     if (u != s->u_free) memcpy(u, s->u_free, sizeof(double) * (size_t)n);
+    if (kp > MERGE_MAX) {
+        for (int r = 0; r < c->k; ++r) {
+            if (Q[r] == 0.0) continue;
+            for (int q = 0; q < c->p; ++q) {
+                double coeff = c->weights[r * c->p + q] * Q[r];
+                if (coeff == 0.0) continue;
+                const double *col = c->columns + (size_t)c->slot_of[c->dofs[r * c->p + q]] * n;
+                for (int i = 0; i < n; ++i) u[i] -= coeff * col[i];
+            }
+        }
+        return;
+    }
+    double coeff[MERGE_MAX];
+    int slot[MERGE_MAX];
+    int where[MERGE_HASH];      /* hash of the cache slot -> entry + 1 (0: empty) */
+    memset(where, 0, sizeof(where));
+    int m = 0;
     for (int r = 0; r < c->k; ++r) {
         if (Q[r] == 0.0) continue;
         for (int q = 0; q < c->p; ++q) {
-            double coeff = c->weights[r * c->p + q] * Q[r];
-            if (coeff == 0.0) continue;
-            const double *col = c->columns + (size_t)c->slot_of[c->dofs[r * c->p + q]] * n;
-            for (int i = 0; i < n; ++i) u[i] -= coeff * col[i];
+            double value = c->weights[r * c->p + q] * Q[r];
+            if (value == 0.0) continue;
+            int sl = c->slot_of[c->dofs[r * c->p + q]];
+            unsigned h = ((unsigned)sl * 2654435761u) & (MERGE_HASH - 1);
+            while (where[h] && slot[where[h] - 1] != sl) h = (h + 1) & (MERGE_HASH - 1);
+            if (where[h]) {
+                coeff[where[h] - 1] += value;
+            } else {
+                slot[m] = sl;
+                coeff[m] = value;
+                where[h] = ++m;
+            }
         }
+    }
+    int j = 0;
+    for (; j + 4 <= m; j += 4) {
+        const double c0 = coeff[j], c1 = coeff[j + 1], c2 = coeff[j + 2], c3 = coeff[j + 3];
+        const double *p0 = c->columns + (size_t)slot[j] * n;
+        const double *p1 = c->columns + (size_t)slot[j + 1] * n;
+        const double *p2 = c->columns + (size_t)slot[j + 2] * n;
+        const double *p3 = c->columns + (size_t)slot[j + 3] * n;
+        for (int i = 0; i < n; ++i) u[i] -= (c0 * p0[i] + c1 * p1[i]) + (c2 * p2[i] + c3 * p3[i]);
+    }
+    for (; j < m; ++j) {
+        const double cj = coeff[j];
+        const double *col = c->columns + (size_t)slot[j] * n;
+        for (int i = 0; i < n; ++i) u[i] -= cj * col[i];
     }
 }
 
@@ -462,11 +531,11 @@ EXPORT void rcs_gather_rows(int k, int p, const int *dofs, const double *weights
 /* ------------------------------------------------------------------ exported */
 /* Every exported kernel runs with subnormals flushed (see flush_subnormals). */
 
-EXPORT void rcs_band_solve(int n, int kd, const double *U, const double *inv, const int *perm,
-                           int count, double *rhs, double *work)
+EXPORT void rcs_band_solve(int n, const double *U, const int64_t *start, const double *inv,
+                           const int *perm, int count, double *rhs, double *work)
 {
     fp_mode_t mode = flush_subnormals();
-    band_solve(n, kd, U, inv, perm, count, rhs, work);
+    band_solve(n, U, start, inv, perm, count, rhs, work);
     restore_fp_mode(mode);
 }
 
