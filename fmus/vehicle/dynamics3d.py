@@ -563,11 +563,16 @@ class NonlinearVehicleSimulation:
             self.iterations = iteration
             a1 = (u1 - base_u) * c1
             v1 = base_v + h * gamma * a1
-            q, result, k_q, c_q = self.contact_forces(u1, v1, t1, position1, jacobian=True)
+            if iteration == 1:      # the predictor is not the solution: the Jacobian at once
+                q, result, k_q, c_q = self.contact_forces(u1, v1, t1, position1, jacobian=True)
+            else:                   # the residual first; the Jacobian only if not converged
+                q, result = self.contact_forces(u1, v1, t1, position1)
             residual = loads + q - s.mass @ a1 - s.damping @ v1 - s.stiffness @ u1
             error = float(np.max(np.abs(residual)))
             if error <= self.tolerance * self.force_scale:
                 break
+            if iteration > 1:
+                q, result, k_q, c_q = self.contact_forces(u1, v1, t1, position1, jacobian=True)
             jac = c1 * s.mass + c2 * (s.damping - c_q) + (s.stiffness - k_q)
             update = scipy.linalg.solve(jac, residual, check_finite=False)
             u1 = u1 + update
@@ -615,11 +620,16 @@ class NonlinearVehicleSimulation:
             a1 = (u1 - base_u) * c1
             v1 = base_v + h * gamma * a1
             self._set_elastic_rail(f)
-            q, result, k_q, c_q, rail = self.contact_forces(u1, v1, t1, position1, jacobian=True,
-                                                            rail_jacobian=True)
-            lateral, vertical = rail.lateral, rail.vertical
+            # the Jacobian batch holds the residual's evaluation as its first entry: in the
+            # first iteration (the predictor is not the solution) it is evaluated at once,
+            # later the residual alone first and the Jacobian only if not converged (the
+            # same numbers either way: the batch entries are evaluated independently)
+            jacobian = iteration == 1
+            q, result, *derivatives = self.contact_forces(u1, v1, t1, position1, jacobian=jacobian,
+                                                          rail_jacobian=jacobian)
+            rail_force = result.rail_force
             residual[:n] = loads + q - s.mass @ a1 - s.damping @ v1 - s.stiffness @ u1
-            residual[n:] = f - P_z @ vertical[0] - P_y @ lateral[0]
+            residual[n:] = f - P_z @ rail_force[..., 2].ravel() - P_y @ rail_force[..., 1].ravel()
             error = float(np.max(np.abs(residual)))
             errors.append(error)
             if error <= self.tolerance * self.force_scale:
@@ -631,6 +641,11 @@ class NonlinearVehicleSimulation:
                 u1 = accepted[0] + fraction * accepted[2][:n]
                 f = accepted[1] + fraction * accepted[2][n:]
                 continue
+            if not jacobian:
+                q, result, *derivatives = self.contact_forces(u1, v1, t1, position1, jacobian=True,
+                                                              rail_jacobian=True)
+            k_q, c_q, rail = derivatives
+            lateral, vertical = rail.lateral, rail.vertical
             update = solve_bordered(
                 k_q + c2 * c_q - dynamic,
                 rail.generalised_rail @ of_f,
