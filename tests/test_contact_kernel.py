@@ -105,3 +105,11 @@ def test_laws_without_a_kernel_run_in_numpy_and_the_model_pickles(s1002_table):
     copy = pickle.loads(pickle.dumps(she))
     np.testing.assert_array_equal(copy.evaluate(*random_states(copy, 2)).generalised_force,
                                   she.evaluate(*random_states(she, 2)).generalised_force)
+
+
+def test_outside_the_hertz_range_the_kernel_hands_over_to_the_numpy_error(s1002_table):
+    # B floored at 1e8 1/m: B/A ~ 1e8, beyond the Hertz solver's 1e7
+    contact = WheelsetRailContact(s1002_table, min_curvature_sum=1e8, hertz_constant=1e11)
+    assert contact.compiled() is not None
+    with pytest.raises(ValueError, match="above 1e7"):
+        contact.evaluate(*random_states(contact, 3, batch=1, wheelsets=1))
