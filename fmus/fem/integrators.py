@@ -56,7 +56,15 @@ class NewmarkBeta:
 
     def __init__(self, mass, damping, stiffness, time_step: float,
                  beta: float = 0.25, gamma: float = 0.5, use_kernel: bool | None = None):
-        from .kernel import BandedFactor, NewmarkStruct, double_pointer, int64_pointer, int_pointer, library
+        from .kernel import (
+            BandedFactor,
+            NewmarkStruct,
+            double_pointer,
+            int64_pointer,
+            int_pointer,
+            library,
+            split_matrix,
+        )
 
         self.time_step = check_positive("time_step", time_step)
         if not (0.0 < beta <= 0.5 and 0.0 < gamma <= 1.0):
@@ -90,18 +98,18 @@ class NewmarkBeta:
         self.kernel = lib if use_kernel else None
         self.struct = None
         if self.kernel is not None:
-            self._matrices = [(np.ascontiguousarray(A.indptr, dtype=np.int32),
-                               np.ascontiguousarray(A.indices, dtype=np.int32),
-                               np.ascontiguousarray(A.data, dtype=float))
-                              for A in (self.mass, self.damping)]
-            (m_ptr, m_idx, m_val), (c_ptr, c_idx, c_val) = self._matrices
+            # diagonal + off-diagonal CSR, symmetric storage where it holds (kernels.c)
+            self._matrices = [split_matrix(A) for A in (self.mass, self.damping)]
+            (m_diag, m_ptr, m_idx, m_val, m_sym), (c_diag, c_ptr, c_idx, c_val, c_sym) = self._matrices
             b, g = self.beta, self.gamma
             self.struct = NewmarkStruct(
                 n, self.c_mass, self.c_damp, 1.0 / (b * h), 0.5 / b - 1.0,
                 1.0 - g / b, h * (1.0 - 0.5 * g / b),
                 double_pointer(self._u), double_pointer(self._v), double_pointer(self._a),
-                int_pointer(m_ptr), int_pointer(m_idx), double_pointer(m_val),
-                int_pointer(c_ptr), int_pointer(c_idx), double_pointer(c_val),
+                double_pointer(m_diag), int_pointer(m_ptr), int_pointer(m_idx),
+                double_pointer(m_val), m_sym,
+                double_pointer(c_diag), int_pointer(c_ptr), int_pointer(c_idx),
+                double_pointer(c_val), c_sym,
                 double_pointer(self.banded.profile), int64_pointer(self.banded.start),
                 double_pointer(self.banded.inverse_diagonal),
                 int_pointer(self.banded.perm), double_pointer(self.a_offset),

@@ -33,8 +33,10 @@ class NewmarkStruct(ctypes.Structure):
                 ("off_v", ctypes.c_double), ("off_a", ctypes.c_double),
                 ("vel_v", ctypes.c_double), ("vel_a", ctypes.c_double),
                 ("u", _DOUBLE_P), ("v", _DOUBLE_P), ("a", _DOUBLE_P),
-                ("m_ptr", _INT_P), ("m_idx", _INT_P), ("m_val", _DOUBLE_P),
-                ("c_ptr", _INT_P), ("c_idx", _INT_P), ("c_val", _DOUBLE_P),
+                ("m_diag", _DOUBLE_P), ("m_ptr", _INT_P), ("m_idx", _INT_P),
+                ("m_val", _DOUBLE_P), ("m_symmetric", ctypes.c_int),
+                ("c_diag", _DOUBLE_P), ("c_ptr", _INT_P), ("c_idx", _INT_P),
+                ("c_val", _DOUBLE_P), ("c_symmetric", ctypes.c_int),
                 ("factor", _DOUBLE_P), ("start", _INT64_P), ("inv_diag", _DOUBLE_P),
                 ("perm", _INT_P),
                 ("a_off", _DOUBLE_P), ("v_off", _DOUBLE_P),
@@ -71,6 +73,9 @@ def library() -> ctypes.CDLL | None:
         lib.rcs_forced_step.argtypes = [ctypes.POINTER(NewmarkStruct), ctypes.POINTER(ContactStruct),
                                         _DOUBLE_P]
         lib.rcs_forced_step.restype = ctypes.c_int
+        lib.rcs_compliance.argtypes = [ctypes.POINTER(NewmarkStruct), ctypes.POINTER(ContactStruct),
+                                       _DOUBLE_P, _DOUBLE_P]
+        lib.rcs_compliance.restype = ctypes.c_int
         lib.rcs_band_solve.argtypes = [ctypes.c_int, _DOUBLE_P, _INT64_P, _DOUBLE_P, _INT_P,
                                        ctypes.c_int, _DOUBLE_P, _DOUBLE_P]
         lib.rcs_band_solve.restype = None
@@ -83,6 +88,32 @@ def library() -> ctypes.CDLL | None:
         lib.rcs_gather_rows.restype = None
         return lib
     return None
+
+
+def split_matrix(matrix, tolerance: float = 1e-13):
+    """The kernel's storage of a mass or damping matrix (``newmark_t`` in kernels.c):
+    (diagonal, ptr, idx, val, symmetric) with the off-diagonal entries as CSR (int32)
+    without explicit zeros; for a symmetric matrix only those above the diagonal, the
+    mean of a_ij and a_ji (assembly leaves them different by round-off: 2e-16 of the
+    rows' scale on the slab track).  Symmetric means |a_ij − a_ji| ≤ tolerance ×
+    min(max_k |a_ik|, max_k |a_jk|) for every pair: then the mean changes either row's
+    product by round-off only."""
+    A = sp.csr_matrix(matrix, dtype=float, copy=True)
+    A.eliminate_zeros()
+    diagonal = np.ascontiguousarray(A.diagonal(), dtype=float)
+    row_scale = np.zeros(A.shape[0])
+    if A.nnz:
+        row_scale = np.asarray(abs(A).max(axis=1).todense()).ravel()
+    asym = (A - A.T).tocoo()
+    symmetric = bool(np.all(np.abs(asym.data) <= tolerance * np.minimum(row_scale[asym.row],
+                                                                         row_scale[asym.col])))
+    off = sp.triu(0.5 * (A + A.T), k=1) if symmetric else A - sp.diags(diagonal)
+    off = sp.csr_matrix(off)
+    off.eliminate_zeros()
+    off.sort_indices()
+    return (diagonal, np.ascontiguousarray(off.indptr, dtype=np.int32),
+            np.ascontiguousarray(off.indices, dtype=np.int32),
+            np.ascontiguousarray(off.data, dtype=float), int(symmetric))
 
 
 _NULL_DOUBLE = ctypes.cast(None, _DOUBLE_P)

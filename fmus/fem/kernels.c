@@ -70,10 +70,17 @@ typedef struct {
     double off_v, off_a;         /* 1/(beta h), 1/(2 beta) - 1 */
     double vel_v, vel_a;         /* 1 - gamma/beta, h (1 - gamma/(2 beta)) */
     double *u, *v, *a;           /* state, updated in place */
-    const int *m_ptr, *m_idx;    /* M (CSR) */
+    /* M and C split as in newmark_rhs: the diagonal (n) and the off-diagonal entries
+       (CSR in the original DOF order): for a symmetric matrix (flag 1) only those above
+       the diagonal, used twice; else all of them */
+    const double *m_diag;
+    const int *m_ptr, *m_idx;
     const double *m_val;
-    const int *c_ptr, *c_idx;    /* C (CSR) */
+    int m_symmetric;
+    const double *c_diag;
+    const int *c_ptr, *c_idx;
     const double *c_val;
+    int c_symmetric;
     const double *factor;        /* U of K_eff = U^T U (permuted), profile storage (below) */
     const int64_t *start;        /* n + 1 column offsets into factor */
     const double *inv_diag;      /* 1 / U(j, j) */
@@ -251,31 +258,63 @@ static int dense_solve(int k, double *A, double *b)
 
 /* ------------------------------------------------------------------ Newmark */
 
-/* Row i of a CSR matrix times x, with four partial sums (M has 12-54 entries per row on
-   the slab track; one sum waits on the latency of its additions). */
-static inline double csr_row_dot(const int *ptr, const int *idx, const double *val, int i,
-                                 const double *x)
+/* Off-diagonal part of row i of A times x.  Symmetric storage (only the entries j > i):
+   returns sum_j a_ij x_j over them and subtracts their transposed products a_ij x_i
+   from y_j (rows below i, not yet finished); general storage: the sum over all
+   off-diagonal entries of row i (two partial sums: the additions' latency). */
+static inline double offdiag_row(const int *ptr, const int *idx, const double *val,
+                                 int symmetric, int i, const double *restrict x,
+                                 double *restrict y)
 {
-    double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
+    double s0 = 0.0, s1 = 0.0;
     int q = ptr[i];
     const int end = ptr[i + 1];
-    for (; q + 3 < end; q += 4) {
+    if (symmetric) {
+        const double xi = x[i];
+        for (; q + 1 < end; q += 2) {
+            const int j0 = idx[q], j1 = idx[q + 1];
+            const double a0 = val[q], a1 = val[q + 1];
+            s0 += a0 * x[j0];
+            s1 += a1 * x[j1];
+            y[j0] -= a0 * xi;
+            y[j1] -= a1 * xi;
+        }
+        if (q < end) {
+            s0 += val[q] * x[idx[q]];
+            y[idx[q]] -= val[q] * xi;
+        }
+        return s0 + s1;
+    }
+    for (; q + 1 < end; q += 2) {
         s0 += val[q] * x[idx[q]];
         s1 += val[q + 1] * x[idx[q + 1]];
-        s2 += val[q + 2] * x[idx[q + 2]];
-        s3 += val[q + 3] * x[idx[q + 3]];
     }
-    for (; q < end; ++q) s0 += val[q] * x[idx[q]];
-    return (s0 + s1) + (s2 + s3);
+    if (q < end) s0 += val[q] * x[idx[q]];
+    return s0 + s1;
 }
 
-/* rhs = f - M a_off - C v_off in one pass over the rows of M and C. */
-static void newmark_rhs(newmark_t *s, const double *force)
+/* rhs = f - M a_off - C v_off in one pass over the rows of M and C (rhs holds f on
+   entry).  M and C are symmetric, so each is stored as its diagonal and the entries
+   above it (split_matrix in kernel.py, which drops the explicit zeros too, and keeps all
+   off-diagonal entries of a matrix that is not symmetric, gathered only): row i adds its
+   own products to rhs_i and the transposed ones to the rows j > i, so rhs_i is complete
+   once row i is done.  The rows written lie within the bandwidth in the original DOF
+   order (2465 on the slab track: 20 KB of rhs, held in L1/L2).  Why: the step is bound
+   by the memory it streams, and on the slab track (n = 12 k) M was 494 640 stored
+   entries of which 158 509 are nonzero, C 89 052 of 23 595: 7.0 MB of values and indices
+   per step, now 1.2 MB. */
+static void newmark_rhs(newmark_t *s)
 {
-    for (int i = 0; i < s->n; ++i)
-        s->rhs[i] = (force ? force[i] : 0.0)
-                    - csr_row_dot(s->m_ptr, s->m_idx, s->m_val, i, s->a_off)
-                    - csr_row_dot(s->c_ptr, s->c_idx, s->c_val, i, s->v_off);
+    const int n = s->n;
+    double *restrict rhs = s->rhs;
+    const double *restrict a_off = s->a_off, *restrict v_off = s->v_off;
+    for (int i = 0; i < n; ++i) {
+        const double m = s->m_diag[i] * a_off[i]
+                         + offdiag_row(s->m_ptr, s->m_idx, s->m_val, s->m_symmetric, i, a_off, rhs);
+        const double c = s->c_diag[i] * v_off[i]
+                         + offdiag_row(s->c_ptr, s->c_idx, s->c_val, s->c_symmetric, i, v_off, rhs);
+        rhs[i] -= m + c;
+    }
 }
 
 /* Offsets of the current state and the force-free solution for the force f at t_{n+1}:
@@ -287,8 +326,9 @@ static void newmark_free(newmark_t *s, const double *force)
         double u = s->u[i], v = s->v[i], a = s->a[i];
         s->a_off[i] = -s->c_mass * u - s->off_v * v - s->off_a * a;
         s->v_off[i] = -s->c_damp * u + s->vel_v * v + s->vel_a * a;
+        s->rhs[i] = force ? force[i] : 0.0;
     }
-    newmark_rhs(s, force);
+    newmark_rhs(s);
     permuted_solve(n, s->factor, s->start, s->inv_diag, s->perm, s->rhs, s->u_free, s->work);
 }
 
@@ -386,25 +426,14 @@ static void evaluate_law(const contact_t *c, int r, double gap, double rate,
     *force = f; *d_gap = dg; *d_rate = dr;
 }
 
-/* One Newmark step with the point couplings of c (after rcs_newmark_free).
-   Returns 0 on success, 1 if a coupling DOF has no cached column (nothing changed: the
-   caller computes the missing columns and calls again), 2 if Newton did not converge,
-   3 if a Newton matrix was singular (state unchanged in both cases). */
-static int contact_step(newmark_t *s, contact_t *c)
+/* The compliance of the rows from the cached columns: S_ij = sum_p sum_q w_ip w_jq
+   K_eff^-1[d_ip, d_jq] = sum_p sum_q w_ip w_jq col(d_jq)[d_ip], and Sr = c_damp S (both
+   k x k, row-major).  Returns 1 if a row DOF has no cached column (nothing written). */
+static int compliance(const newmark_t *s, const contact_t *c, double *S, double *Sr)
 {
     const int n = s->n, k = c->k, p = c->p;
     for (int q = 0; q < k * p; ++q)
         if (c->slot_of[c->dofs[q]] < 0) return 1;
-    double *S = c->work;                 /* k*k compliance of this subsystem + ext */
-    double *Sr = S + k * k;              /* k*k rate compliance */
-    double *J = Sr + k * k;              /* k*k Newton matrix */
-    double *gap_free = J + k * k;        /* k */
-    double *rate_free = gap_free + k;    /* k */
-    double *Q = rate_free + k;           /* k */
-    double *res = Q + k;                 /* k */
-    double *sq = res + k;                /* k */
-    double *sqr = sq + k;                /* k */
-    /* S_ij = sum_p sum_q w_ip w_jq col(dof_jq)[dof_ip] */
     for (int i = 0; i < k; ++i)
         for (int j = 0; j < k; ++j) {
             double sum = 0.0;
@@ -418,6 +447,26 @@ static int contact_step(newmark_t *s, contact_t *c)
             S[i * k + j] = sum;
             Sr[i * k + j] = s->c_damp * sum;
         }
+    return 0;
+}
+
+/* One Newmark step with the point couplings of c (after rcs_newmark_free).
+   Returns 0 on success, 1 if a coupling DOF has no cached column (nothing changed: the
+   caller computes the missing columns and calls again), 2 if Newton did not converge,
+   3 if a Newton matrix was singular (state unchanged in both cases). */
+static int contact_step(newmark_t *s, contact_t *c)
+{
+    const int k = c->k, p = c->p;
+    double *S = c->work;                 /* k*k compliance of this subsystem + ext */
+    double *Sr = S + k * k;              /* k*k rate compliance */
+    double *J = Sr + k * k;              /* k*k Newton matrix */
+    double *gap_free = J + k * k;        /* k */
+    double *rate_free = gap_free + k;    /* k */
+    double *Q = rate_free + k;           /* k */
+    double *res = Q + k;                 /* k */
+    double *sq = res + k;                /* k */
+    double *sqr = sq + k;                /* k */
+    if (compliance(s, c, S, Sr)) return 1;
     if (c->ext_compliance)
         for (int q = 0; q < k * k; ++q) S[q] += c->ext_compliance[q];
     if (c->ext_rate_compliance)
@@ -557,6 +606,18 @@ EXPORT int rcs_contact_step(newmark_t *s, contact_t *c)
 {
     fp_mode_t mode = flush_subnormals();
     int status = contact_step(s, c);
+    restore_fp_mode(mode);
+    return status;
+}
+
+/* S and Sr = c_damp S of the rows of c (k x k each): the track's side of the one-pass
+   coupling when the vehicle solves the contact.  Returns 1 if a column is missing.  (In
+   numpy the gather of the k p x k p entries and the contraction cost ~0.4 ms a step on the
+   slab track, mostly per-call overhead of np.unique / np.ix_ / einsum.) */
+EXPORT int rcs_compliance(const newmark_t *s, const contact_t *c, double *S, double *Sr)
+{
+    fp_mode_t mode = flush_subnormals();
+    int status = compliance(s, c, S, Sr);
     restore_fp_mode(mode);
     return status;
 }

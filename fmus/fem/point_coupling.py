@@ -256,6 +256,9 @@ class PointCouplings:
                 double_pointer(self.forces), double_pointer(self.gaps), double_pointer(self.rates),
                 double_pointer(self._work), 0)
             self._forces_pointer = double_pointer(self.forces)
+            self._compliance = np.zeros((2, k, k))          # S, S_rate of :meth:`compliance`
+            self._compliance_pointers = (double_pointer(self._compliance[0]),
+                                         double_pointer(self._compliance[1]))
 
     def set_external_compliance(self, compliance=None, rate_compliance=None) -> None:
         """S_ext and S_ext,rate (k × k; None: zero, i.e. prescribed motion of the other side)."""
@@ -332,6 +335,12 @@ class PointCouplings:
     def compliance(self) -> tuple[np.ndarray, np.ndarray]:
         """(S, S_rate) of this subsystem at the rows: ∂(G·u_{n+1})/∂Q and ∂(G·v_{n+1})/∂Q
         for forces Q acting as −Gᵀ·Q (constant for fixed rows)."""
+        if self._struct is not None:      # in the kernel, from the cached columns (full ones)
+            integ = self.integrator
+            if integ.kernel.rcs_compliance(integ.struct, self._struct, *self._compliance_pointers):
+                self.cache.ensure(self.rows.dofs)
+                integ.kernel.rcs_compliance(integ.struct, self._struct, *self._compliance_pointers)
+            return self._compliance[0].copy(), self._compliance[1].copy()
         w = self.rows.weights
         S = np.einsum("jqip,ip,jq->ij", self.cache.entries(self.rows), w, w)
         return S, self.integrator.c_damp * S
