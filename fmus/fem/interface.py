@@ -21,6 +21,9 @@ import scipy.sparse as sp
 
 from .point_coupling import PointRows
 
+#: W is kept dense for the per-step products when more than this fraction is nonzero
+DENSE_ROWS_FRACTION = 0.25
+
 
 class TrackSubstructureInterface:
     def __init__(self, track_dofs, substructure_rows: PointRows, stiffness, damping,
@@ -34,7 +37,12 @@ class TrackSubstructureInterface:
         self.damping = np.broadcast_to(np.asarray(damping, dtype=float), (m,)).copy()
         self.track_size, self.substructure_size = int(track_size), int(substructure_size)
         self.point_count = m
-        self._rows_matrix = self._shape()          # W, for the per-step products
+        # W, for the per-step products; the rows of a modal substructure run over all its
+        # modes, and then dense storage (8 instead of 12 bytes an entry, BLAS products)
+        # serves them better (2-car line: 1.4 M entries, products 2.4-3.3 ms as CSR)
+        shape = self._shape()
+        dense = shape.nnz > DENSE_ROWS_FRACTION * shape.shape[0] * shape.shape[1]
+        self._rows_matrix: sp.csr_matrix | np.ndarray = shape.toarray() if dense else shape
 
     # --- explicit matrices -------------------------------------------------------------
     def _selection(self) -> sp.csr_matrix:

@@ -129,9 +129,10 @@ class SubstructureComponent(Component):
 
     def write_outputs(self) -> None:
         s = self.subsystem
-        self["interface_displacement"][...] = s.interface_displacements()
-        self["interface_velocity"][...] = s.interface_velocities()
-        self["interface_force"][...] = s.interface_forces()
+        displacements, velocities = s.interface_displacements(), s.interface_velocities()
+        self["interface_displacement"][...] = displacements
+        self["interface_velocity"][...] = velocities
+        self["interface_force"][...] = s.interface_forces(displacements, velocities)
 
     def write_monitoring(self) -> None:
         """The kind's response channels (midspan displacement, accelerations, …)."""

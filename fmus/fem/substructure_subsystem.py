@@ -94,10 +94,13 @@ class SubstructureSubsystem:
     def interface_velocities(self) -> np.ndarray:
         return self.interface.substructure_point_values(self.integrator.v)
 
-    def interface_forces(self) -> np.ndarray:
-        """Force of each interface spring–dashpot on the substructure (downward)."""
-        return self.interface.spring_forces(self.track_displacement, self.track_velocity,
-                                            self.interface_displacements(), self.interface_velocities())
+    def interface_forces(self, displacements=None, velocities=None) -> np.ndarray:
+        """Force of each interface spring–dashpot on the substructure (downward); the
+        interface displacements and velocities when already at hand."""
+        return self.interface.spring_forces(
+            self.track_displacement, self.track_velocity,
+            self.interface_displacements() if displacements is None else displacements,
+            self.interface_velocities() if velocities is None else velocities)
 
     def record(self) -> dict:
         return self.model.record(self.integrator.u, self.integrator.v, self.integrator.a)
