@@ -78,3 +78,56 @@ def test_snapshot_restore_is_bit_identical(cls):
 def test_bad_time_step_is_rejected():
     with pytest.raises(ValueError, match=r"time_step .* allowed range \(0, inf\)"):
         NewmarkBeta(*sdof(), 0.0)
+
+
+def _shuffled_chain(n, rng, order, bandwidth=4, scale=1.0, diagonal=4.0):
+    """A symmetric banded matrix in a shuffled DOF order (so the kernel's RCM ordering and
+    profile are not trivial), with explicit zeros stored in its pattern."""
+    rows, cols, vals = [], [], []
+    for offset in range(1, bandwidth + 1):
+        i = np.arange(n - offset)
+        v = scale * rng.uniform(-1.0, 1.0, i.size)
+        v[::5] = 0.0                                       # stored zeros
+        rows += [i, i + offset]
+        cols += [i + offset, i]
+        vals += [v, v]
+    A = sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                      shape=(n, n)).tocsr()
+    A = A + sp.diags(scale * (diagonal * bandwidth + rng.uniform(0.0, 1.0, n)))
+    return sp.csr_matrix(A[order][:, order])
+
+
+@pytest.mark.parametrize("symmetric_damping", [True, False])
+def test_compiled_newmark_step_equals_a_sparse_direct_reference(symmetric_damping):
+    """The kernel's Newmark step (profile Cholesky after RCM, M and C without stored zeros
+    in symmetric storage) against Newmark written out with scipy's sparse LU: the same
+    states to round-off.  An unsymmetric C has no Cholesky factor of K_eff: the integrator
+    takes the sparse LU instead of the kernel, with the same states."""
+    from fmus.fem.kernel import library
+    if library() is None:
+        pytest.skip("the compiled kernel is not built")
+    rng = np.random.default_rng(4)
+    n, h = 240, 1e-3
+    order = rng.permutation(n)                      # one DOF order for the three matrices
+    M = _shuffled_chain(n, rng, order, scale=1.0)
+    K = _shuffled_chain(n, rng, order, scale=1e6)
+    C = _shuffled_chain(n, rng, order, scale=10.0)
+    if not symmetric_damping:      # a_ij != a_ji in C alone (K_eff is factorised from its upper half)
+        skew = sp.diags(rng.uniform(0.0, 1e-3, n - 1), 1)
+        C = sp.csr_matrix(C + skew - skew.T)
+    kernel = NewmarkBeta(M, C, K, h)
+    assert (kernel.struct is not None) == symmetric_damping
+    beta, gamma = 0.25, 0.5
+    c_mass, c_damp = 1.0 / (beta * h * h), gamma / (beta * h)
+    solve = sp.linalg.splu(sp.csc_matrix(K + c_mass * M + c_damp * C)).solve
+    u, v, a = np.zeros(n), np.zeros(n), np.zeros(n)
+    kernel.initialize(u.copy(), v.copy(), acceleration=a.copy())
+    for _ in range(40):
+        force = rng.normal(0.0, 1.0, n)
+        a_off = -c_mass * u - v / (beta * h) - (0.5 / beta - 1.0) * a
+        v_off = -c_damp * u + (1.0 - gamma / beta) * v + h * (1.0 - 0.5 * gamma / beta) * a
+        u = solve(force - M @ a_off - C @ v_off)
+        a, v = c_mass * u + a_off, c_damp * u + v_off
+        kernel.step(force)
+    for mine, reference in ((kernel.u, u), (kernel.v, v), (kernel.a, a)):
+        assert np.max(np.abs(mine - reference)) <= 1e-10 * np.max(np.abs(reference))

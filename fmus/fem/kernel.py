@@ -147,12 +147,19 @@ class BandedFactor:
     banded storage after a reverse Cuthill–McKee permutation (LAPACK ``dpbtrf`` through
     :func:`scipy.linalg.cholesky_banded`).  ``solve`` runs in the compiled kernel (or
     :func:`scipy.linalg.cho_solve_banded` without it).  Raises ``ValueError`` if the
-    matrix is not positive definite or its bandwidth is too large to pay."""
+    matrix is not symmetric, not positive definite or its bandwidth is too large to pay."""
 
-    def __init__(self, matrix, max_bandwidth_fraction: float = 0.2):
+    def __init__(self, matrix, max_bandwidth_fraction: float = 0.2,
+                 symmetry_tolerance: float = 1e-12):
         A = sp.csr_matrix(matrix)
         n = A.shape[0]
         self.size = n
+        # the factor is built from the upper triangle: an unsymmetric matrix (beyond
+        # assembly round-off) would be factorised as another one
+        asymmetry = abs(A - A.T).max() if A.nnz else 0.0
+        if asymmetry > symmetry_tolerance * (abs(A).max() if A.nnz else 0.0):
+            raise ValueError(f"matrix is not symmetric (|A - Aᵀ| up to {asymmetry:.3g}): no "
+                             "Cholesky factor")
         perm = reverse_cuthill_mckee(A, symmetric_mode=True).astype(np.int64)
         Ap = A[perm][:, perm].tocoo()
         kd = int(np.max(np.abs(Ap.row - Ap.col))) if Ap.nnz else 0
